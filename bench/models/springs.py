@@ -32,7 +32,12 @@ Four-bar linkage with a linear torsion spring (paper Sec. IV-A, Fig. 9)
         beta(q) = x(q) - phi(q).
 
     Both terms are odd and smooth through q = 0, where beta'(0) = (sqrt(r L2 / l) - r) / D0:
-    the cam carries the linkage through the singularity without a kink. Differentiating,
+    the cam carries the linkage through the singularity without a kink. (At q = 0 two smooth
+    branches cross. The paper's printed beta, arccos((-R1 + R2 cos q) / D) - arccos((L1 (R1 -
+    R2) - R1 R2 (1 - cos q)) / (L1 D)), is phi_AB - x: the other branch, measured from A->O,
+    -(x + phi) about its rest at pi. Its slope at q = 0 is (sqrt(r L2 / l) + r) / D0 and its
+    wind-up to the toggle pi + phi; the branch here winds up only pi - phi and gives the
+    smaller minimum stiffness the cam is there for.) Differentiating,
     with D' = r sin q / D,
 
         phi'  = (r cos q - r^2) / D^2,        phi'' = -r (1 - r^2) sin q / D^4,

@@ -165,7 +165,11 @@ def load_torque(p: VsaParams, th1: ArrayLike, th2: ArrayLike, link_rad: ArrayLik
 
 def link_stiffness(p: VsaParams, th1: ArrayLike, th2: ArrayLike, link_rad: ArrayLike) -> Array:
     """Link stiffness d(load_torque)/d(link angle) (N m/rad)."""
-    c, f2 = node_angles(p, th1, th2, link_rad)
+    return node_stiffness(p, *node_angles(p, th1, th2, link_rad))
+
+
+def node_stiffness(p: VsaParams, c: ArrayLike, f2: ArrayLike) -> Array:
+    """Link stiffness (N m/rad) with the springs at c, f2 (rad): ((N+1)/N)^2 s1 + s2."""
     n = p.harmonic_ratio
     return ((n + 1.0) / n) ** 2 * p.spring1.stiffness(c) + p.spring2.stiffness(f2)
 
@@ -208,9 +212,9 @@ def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
     c = solve_increasing(residual, lo, hi)
     f2 = (th2 + n * c) / (n + 1.0)
     link = (th1 + n * c) / (n + 1.0)
-    stiffness = (1.0 / rho) ** 2 * p.spring1.stiffness(c) + p.spring2.stiffness(f2)
-    gear = p.stage_ratio * (n + 1.0)
-    return Equilibrium(link, c, f2, stiffness, (-tau / gear, p.spring2.torque(f2) / gear))
+    gear = p.motor_to_link_ratio
+    return Equilibrium(link, c, f2, node_stiffness(p, c, f2),
+                       (-tau / gear, p.spring2.torque(f2) / gear))
 
 
 def solve_increasing(f: Callable[[Array], tuple[Array, Array]], lo: Array, hi: Array,
@@ -252,8 +256,14 @@ def stiffness_at(p: VsaParams, th2: ArrayLike, tau_ext: ArrayLike = 0.0) -> Arra
 
 
 def preset_for_stiffness(p: VsaParams, sigma_nm_per_rad: ArrayLike) -> Array:
-    """Preset th2 >= 0 (rad) whose unloaded link stiffness is `sigma_nm_per_rad` (N m/rad)."""
+    """Preset th2 >= 0 (rad) whose unloaded link stiffness is `sigma_nm_per_rad` (N m/rad).
+
+    Raises ValueError below the stiffness of preset 0.
+    """
     sigma = np.asarray(sigma_nm_per_rad, dtype=float)
+    softest = float(stiffness_at(p, 0.0))
+    if np.any(sigma < softest):
+        raise ValueError(f"no preset is softer than {softest:.4g} N m/rad")
     n = p.harmonic_ratio
     top = (1.0 - 1e-9) * (2.0 * n + 1.0) * min(p.spring1.travel_rad, p.spring2.travel_rad)
 

@@ -82,6 +82,18 @@ def test_cam_carries_the_linkage_smoothly_through_the_singular_point() -> None:
     assert float(spring.stiffness(0.0)) == pytest.approx(spring.torsion_rate_nm_per_rad * slope**2)
 
 
+def test_papers_printed_angle_is_the_other_branch_about_its_rest_at_pi() -> None:
+    spring = FourBarSpring(1.0, 0.7, 0.2)
+    r1, r2, l1 = 1.0, spring.crank_ratio, spring.rocker_ratio
+    q = np.linspace(0.01, 0.99, 50) * spring.travel_rad
+    d = np.sqrt(r1**2 + r2**2 - 2 * r1 * r2 * np.cos(q))
+    printed = (np.arccos((-r1 + r2 * np.cos(q)) / d)
+               - np.arccos((l1 * (r1 - r2) - r1 * r2 * (1 - np.cos(q))) / (l1 * d)))
+    phi = np.arctan2(r2 * np.sin(q), r1 - r2 * np.cos(q))
+    x = four_bar_angle(spring, q)[0] + phi
+    np.testing.assert_allclose(printed - np.pi, -(x + phi), atol=1e-12)
+
+
 def test_four_bar_is_odd_and_its_stiffness_even() -> None:
     spring = FourBarSpring(0.5, 0.6, 0.3)
     q = np.linspace(0.0, 0.99, 50) * spring.travel_rad
@@ -112,7 +124,7 @@ def test_four_bar_is_undefined_beyond_its_toggle() -> None:
 @pytest.mark.parametrize("args", [(0.2, 0.7, 0.7), (0.2, 1.0, 0.5), (0.0, 0.7, 0.2),
                                   (0.2, 0.7, 0.0)])
 def test_four_bar_rejects_linkages_without_a_toggle(args: tuple[float, float, float]) -> None:
-    with pytest.raises(ValueError, match="four-bar|torsion rate"):
+    with pytest.raises(ValueError, match=r"four-bar|torsion rate"):
         FourBarSpring(*args)
 
 

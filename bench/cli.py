@@ -1,0 +1,116 @@
+"""The `bench` command: list procedures, serve a simulated bench, run procedures, list runs.
+
+Exit codes: 0 PASS, 1 FAIL (a limit failed), 2 bad input, 3 aborted (fault, lost node,
+interrupt). Every error is one line on stderr naming the problem, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from importlib.metadata import version
+from pathlib import Path
+from typing import NoReturn
+
+from bench import index
+from bench.record import Outcome
+from bench.session import ABORTS, BAD_INPUT, RunRequest, run_procedure, serve_sim
+from procedures.registry import PROCEDURES
+
+EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
+EXIT_CODES = {Outcome.PASS: EXIT_PASS, Outcome.FAIL: EXIT_FAIL, Outcome.ABORTED: EXIT_ABORTED}
+DEFAULT_OUT = Path("runs")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr and exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print `bench: error: message` and exit with the bad-input code."""
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _config_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="TOML config merged over the bench default")
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config value (TOML literal), e.g. procedure.cycles=3")
+    parser.add_argument("--seed", type=int, help="seed of the simulated plant (sim.seed)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="SYNC on the wall clock instead of lock-step")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `bench`."""
+    parser = OneLineParser(prog="bench", description=__doc__.split("\n\n")[0],
+                           epilog="exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 aborted")
+    parser.add_argument("--version", action="version",
+                        version=f"bench (stiffbench) {version('stiffbench')}")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+    commands.add_parser("list", help="list procedures with description and default bench")
+    sim = commands.add_parser("sim", help="serve a simulated bench's devices on a bus")
+    sim.add_argument("bench", help="bench name, e.g. single-drive")
+    sim.add_argument("--bus", required=True, help="bus spec, e.g. remote:ws://127.0.0.1:54701/")
+    _config_arguments(sim)
+    run = commands.add_parser("run", help="run a procedure and write a run folder")
+    run.add_argument("procedure", help="procedure name (see `bench list`)")
+    run.add_argument("--bus", help="bus spec; without it the simulated bench runs in-process")
+    run.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder of run folders")
+    _config_arguments(run)
+    runs = commands.add_parser("runs", help="list past runs from OUT/index.sqlite")
+    runs.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder of run folders")
+    return parser
+
+
+def _list() -> int:
+    width = max(len(name) for name in PROCEDURES)
+    for name, cls in PROCEDURES.items():
+        print(f"{name:<{width}}  [{cls.default_bench}]  {cls.description}")
+    return EXIT_PASS
+
+
+def _runs(out_dir: Path) -> int:
+    runs = index.list_runs(out_dir)
+    if not runs:
+        print(f"no runs indexed in {out_dir}")
+    for run in runs:
+        verdict = f"{run.passed}/{run.measured} in limits"
+        print(f"{run.run_id}  {run.procedure}  {run.bench}  {run.outcome:<7}  {verdict}  "
+              f"{run.folder}" + (f"  ({run.reason})" if run.reason else ""))
+    return EXIT_PASS
+
+
+def _run(args: argparse.Namespace) -> int:
+    request = RunRequest(procedure=args.procedure, config_file=args.config,
+                         sets=tuple(args.sets), bus=args.bus, out_dir=args.out,
+                         seed=args.seed, realtime=args.realtime)
+    record, folder = run_procedure(request, stdin=sys.stdin, stderr=sys.stderr)
+    print(f"{record.outcome} {record.procedure} {folder.path}")
+    if record.outcome is not Outcome.PASS:
+        print(f"bench: {str(record.outcome).lower()}: {record.reason}", file=sys.stderr)
+    return EXIT_CODES[record.outcome]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `bench` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "list":
+            return _list()
+        if args.command == "runs":
+            return _runs(args.out)
+        if args.command == "sim":
+            serve_sim(args.bench, config_file=args.config, sets=tuple(args.sets),
+                      bus=args.bus, seed=args.seed, realtime=args.realtime, ready=sys.stdout)
+            return EXIT_PASS
+        return _run(args)
+    except (*BAD_INPUT, OSError) as error:
+        print(f"bench: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ABORTS as error:
+        print(f"bench: aborted: {error}", file=sys.stderr)
+        return EXIT_ABORTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

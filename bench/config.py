@@ -1,0 +1,232 @@
+"""Run configuration: TOML files, `--set dotted.key=value` overrides, pydantic validation.
+
+A run's document has the sections [bench], [nodes.NAME], [plant], [procedure] and [sim]. The
+shipped default of the bench (bench/configs/NAME.toml) is the base; a user's config file is
+merged over it, then every `--set` in order. [plant] is validated by the bench's plant model,
+[procedure] by the procedure's parameter model, each [nodes.NAME] by the model of its `kind`.
+Every error is one line naming the key and the value.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from bench.busspec import DEFAULT_BITRATE
+from bench.literal import parse_literal
+from bench.sim.faults import FaultKind
+from bench.sim.plant import GENERIC_ERROR
+from bench.tomlwrite import dumps
+
+SECTIONS = ("bench", "nodes", "plant", "procedure", "sim")
+
+
+class ConfigError(ValueError):
+    """A config file, `--set` or value that cannot make a valid run configuration."""
+
+
+class StrictModel(BaseModel):
+    """Base of every config section: unknown keys are errors, values are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class BenchSection(StrictModel):
+    """[bench]: which bench and how its bus and cycle run."""
+
+    name: str
+    cycle_period_s: float = Field(0.001, ge=0.0001, le=0.1)
+    bitrate: int = Field(DEFAULT_BITRATE, ge=10_000, le=1_000_000)
+    """Nominal CAN bitrate (bit/s), python-can's term."""
+    substeps: int = Field(10, ge=1, le=1000)
+    """Plant integration steps per cycle in the simulated bench."""
+    bus: str | None = None
+    """Bus spec (see bench.busspec); None runs the simulated bench in-process."""
+
+
+class FaultConfig(StrictModel):
+    """One fault the simulated bench injects (bench.sim.faults), for tests of the abort paths."""
+
+    kind: FaultKind
+    node_id: int = Field(ge=1, le=127)
+    at_s: float = Field(0.0, ge=0.0)
+    """Time (s) of the devices' time base at which the fault starts."""
+    emcy_code: int = Field(GENERIC_ERROR, ge=0, le=0xFFFF)
+    """EMCY code of a drive_fault."""
+
+
+class SimSection(StrictModel):
+    """[sim]: the simulated plant's seed and injected faults."""
+
+    seed: int = Field(0, ge=0)
+    faults: tuple[FaultConfig, ...] = ()
+
+
+class OpenSection(BaseModel):
+    """A section nobody validates in this context (e.g. [procedure] under `bench sim`)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A validated run configuration."""
+
+    bench: BenchSection
+    nodes: Mapping[str, BaseModel]
+    plant: BaseModel
+    procedure: BaseModel
+    sim: SimSection
+
+    def to_document(self) -> dict[str, Any]:
+        """The effective configuration as a plain TOML-ready dict (defaults filled in)."""
+        def dump(model: BaseModel) -> dict[str, Any]:
+            return model.model_dump(mode="json", exclude_none=True)
+        return {"bench": dump(self.bench),
+                "nodes": {name: dump(node) for name, node in self.nodes.items()},
+                "plant": dump(self.plant), "procedure": dump(self.procedure),
+                "sim": dump(self.sim)}
+
+    def to_toml(self) -> str:
+        """The effective configuration as TOML text."""
+        return dumps(self.to_document())
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse the TOML file `path`; errors name the file."""
+    try:
+        with path.open("rb") as file:
+            return tomllib.load(file)
+    except FileNotFoundError:
+        raise ConfigError(f"config file '{path}' not found") from None
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise ConfigError(f"config file '{path}': {error}") from None
+
+
+def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """`over` merged into a copy of `base`, table by table; `over` wins on a value."""
+    merged = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def apply_set(document: Mapping[str, Any], assignment: str) -> dict[str, Any]:
+    """`document` with one `dotted.key=value` override; the value is a TOML literal."""
+    key, eq, text = assignment.partition("=")
+    parts = key.strip().split(".")
+    if not eq or not all(parts):
+        raise ConfigError(f"--set {assignment!r}: expected dotted.key=value")
+    nested: object = parse_literal(text.strip())
+    for part in reversed(parts):
+        nested = {part: nested}
+    probe: object = document
+    for depth, part in enumerate(parts[:-1]):
+        probe = probe.get(part, {}) if isinstance(probe, Mapping) else None
+        if not isinstance(probe, Mapping):
+            raise ConfigError(f"--set {assignment!r}: '{'.'.join(parts[:depth + 1])}' "
+                              "is not a table")
+    return merge(document, nested)  # type: ignore[arg-type]
+
+
+def apply_sets(document: Mapping[str, Any], assignments: Iterable[str]) -> dict[str, Any]:
+    """`document` with every override applied in order."""
+    result = dict(document)
+    for assignment in assignments:
+        result = apply_set(result, assignment)
+    return result
+
+
+_BOUND_WORDS = {"greater_than_equal": (">=", "ge"), "greater_than": (">", "gt"),
+                "less_than_equal": ("<=", "le"), "less_than": ("<", "lt")}
+
+
+def _describe(error: Mapping[str, Any], prefix: str) -> str:
+    """One pydantic error as `'key' = value: problem`."""
+    key = ".".join([prefix, *(str(p) for p in error["loc"])]).strip(".")
+    kind = error["type"]
+    if kind == "extra_forbidden":
+        return f"unknown key '{key}'"
+    if kind == "missing":
+        return f"missing key '{key}'"
+    if kind in _BOUND_WORDS:
+        word, ctx_key = _BOUND_WORDS[kind]
+        problem = f"must be {word} {error['ctx'][ctx_key]}"
+    else:
+        message = error["msg"]
+        problem = message[0].lower() + message[1:]
+    return f"'{key}' = {error['input']!r}: {problem}"
+
+
+def validate_section(model: type[BaseModel], data: object, prefix: str) -> BaseModel:
+    """`data` validated by `model`; the first error becomes a one-line ConfigError."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"'{prefix}' = {data!r}: must be a table")
+    try:
+        return model.model_validate(data)
+    except ValidationError as error:
+        problems = error.errors()
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ConfigError(_describe(problems[0], prefix) + more) from None
+
+
+def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
+             procedure_model: type[BaseModel],
+             node_models: Mapping[str, type[BaseModel]]) -> RunConfig:
+    """Validate a merged document into a RunConfig."""
+    for key in document:
+        if key not in SECTIONS:
+            raise ConfigError(f"unknown key '{key}' (sections: {', '.join(SECTIONS)})")
+    return RunConfig(
+        bench=validate_section(BenchSection, document.get("bench", {}), "bench"),
+        nodes=validate_nodes(document.get("nodes", {}), node_models),
+        plant=validate_section(plant_model, document.get("plant", {}), "plant"),
+        procedure=validate_section(procedure_model, document.get("procedure", {}), "procedure"),
+        sim=validate_section(SimSection, document.get("sim", {}), "sim"),
+    )
+
+
+def validate_nodes(nodes: object, node_models: Mapping[str, type[BaseModel]]
+                   ) -> dict[str, BaseModel]:
+    """Every [nodes.NAME] table validated by the model of its kind."""
+    if not isinstance(nodes, Mapping):
+        raise ConfigError(f"'nodes' = {nodes!r}: must be a table of [nodes.NAME] tables")
+    return {name: _validate_node(name, node, node_models) for name, node in nodes.items()}
+
+
+def _validate_node(name: str, node: object, node_models: Mapping[str, type[BaseModel]]
+                   ) -> BaseModel:
+    """[nodes.NAME] validated by the model its `kind` names."""
+    prefix = f"nodes.{name}"
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"'{prefix}' = {node!r}: must be a table")
+    kind = node.get("kind")
+    if kind not in node_models:
+        kinds = ", ".join(node_models)
+        if kind is None:
+            raise ConfigError(f"missing key '{prefix}.kind' (one of {kinds})")
+        raise ConfigError(f"'{prefix}.kind' = {kind!r}: unknown node kind (one of {kinds})")
+    return validate_section(node_models[kind], node, prefix)
+
+
+def user_document(config_file: Path | None, sets: Sequence[str]) -> dict[str, Any]:
+    """The user's config file (if any) with every `--set` applied, not yet merged."""
+    document = read_toml(config_file) if config_file is not None else {}
+    return apply_sets(document, sets)
+
+
+def bench_name(document: Mapping[str, Any], default: str) -> str:
+    """The bench a user document asks for, else `default` (the procedure's bench)."""
+    section = document.get("bench", {})
+    name = section.get("name", default) if isinstance(section, Mapping) else default
+    if not isinstance(name, str):
+        raise ConfigError(f"'bench.name' = {name!r}: must be a string")
+    return name

@@ -1,0 +1,142 @@
+"""Measuring nodes of the simulated benches: a CiA 406 encoder and a CiA 404 force sensor.
+
+Both read one plant sensor (`Plant.read_sensor(name)`, SI) at the end of every cycle and send
+it in TPDO1 on SYNC (the EDS defaults). Their dictionaries are the EDS files in
+bench/sim/data; the master must load the same file with the same value-type option.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import canopen
+
+from bench.sim.device import VirtualDevice
+from bench.sim.od_store import Value
+from bench.sim.plant import Plant
+from bench.sim.slave import SlaveNode
+from protocols import datatypes
+from protocols.od import find_variable, load_od
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+ENCODER_EDS_PATH = DATA_DIR / "cia406_encoder.eds"
+FORCE_SENSOR_EDS_PATH = DATA_DIR / "cia404_force_sensor.eds"
+
+_OPERATING_PARAMETERS = 0x6000  # bit 0: code sequence reversed
+_UNITS_PER_REV = 0x6001
+_PRESET = 0x6003
+_POSITION_VALUE = 0x6004
+_PROCESS_VALUE = (0x6130, 1)
+_DECIMAL_DIGITS = (0x6132, 1)
+_U32 = 1 << 32
+_I32_MAX = (1 << 31) - 1
+
+
+def _dictionary(path: str | Path, node_id: int, index: int, sub: int,
+                data_type: int) -> canopen.ObjectDictionary:
+    """The parsed EDS with the process value at index:sub typed `data_type`."""
+    od = load_od(path, node_id)
+    var = find_variable(od, index, sub)
+    if var is None:
+        raise ValueError(f"{path}: no process value object 0x{index:04X}:{sub:02X}")
+    var.data_type = data_type
+    return od
+
+
+class _SensorNode(VirtualDevice):
+    """A node that reads plant sensor `sensor` once per cycle."""
+
+    def __init__(self, node: SlaveNode, sensor: str) -> None:
+        super().__init__(node)
+        self.sensor = sensor
+        self._read = self._unbound
+
+    def _unbound(self, name: str) -> float:
+        raise RuntimeError(f"node {self.node.node_id}: not bound to a plant, no {name!r}")
+
+    def bind(self, plant: Plant) -> None:
+        """Check the plant has the sensor and keep its reader."""
+        plant.read_sensor(self.sensor)
+        self._read = plant.read_sensor
+
+
+class EncoderNode(_SensorNode):
+    """CiA 406 incremental encoder on the plant angle `sensor` (rad).
+
+    0x6004 position value (counts, UNSIGNED32 wrapping modulo 2^32, or INTEGER32 when
+    `signed`) = angle * 0x6001 / 2 pi, negated when 0x6000 bit 0 is set, counted from 0 at
+    power-on; writing 0x6003 makes the current position read the preset value.
+    counts_per_rev: stored value of 0x6001 (None keeps the EDS default, 2000).
+    """
+
+    kind = "encoder"
+
+    def __init__(self, node_id: int, sensor: str = "output_angle_rad", *,
+                 od_path: str | Path = ENCODER_EDS_PATH, counts_per_rev: int | None = None,
+                 signed: bool = False) -> None:
+        data_type = datatypes.INTEGER32 if signed else datatypes.UNSIGNED32
+        od = _dictionary(od_path, node_id, _POSITION_VALUE, 0, data_type)
+        super().__init__(SlaveNode(node_id, od), sensor)
+        self.signed = signed
+        store = self.node.store
+        if counts_per_rev is not None:
+            store.commission(_UNITS_PER_REV, 0, counts_per_rev)
+        self._slot = store.entry(_POSITION_VALUE, 0).slot
+        self._units_slot = store.entry(_UNITS_PER_REV, 0).slot
+        self._direction_slot = store.entry(_OPERATING_PARAMETERS, 0).slot
+        self._offset_counts = 0
+        store.on_write(_PRESET, 0, self._preset_written)
+        self.node.application_reset = self._power_on
+
+    def _raw_counts(self) -> int:
+        values = self.node.store.values
+        counts = round(self._read(self.sensor) * values[self._units_slot] / (2.0 * math.pi))
+        return -counts if values[self._direction_slot] & 1 else counts
+
+    def _power_on(self) -> None:
+        self._offset_counts = -self._raw_counts()
+        self.end_cycle()
+
+    def _preset_written(self, preset: Value, _previous: Value) -> None:
+        self._offset_counts = int(preset) - self._raw_counts()
+        self.end_cycle()
+
+    def end_cycle(self) -> None:
+        """0x6004 from the plant angle."""
+        counts = (self._raw_counts() + self._offset_counts) % _U32
+        if self.signed and counts > _I32_MAX:
+            counts -= _U32
+        self.node.store.values[self._slot] = counts
+
+
+class ForceSensorNode(_SensorNode):
+    """CiA 404 force sensor on the plant force `sensor` (N).
+
+    0x6130:01 AI input process value: REAL32 in N, or with `integer` INTEGER32 in units of
+    10^-d N, d = 0x6132:01 decimal digits (default 3, i.e. mN), saturating at the type range.
+    """
+
+    kind = "force_sensor"
+
+    def __init__(self, node_id: int, sensor: str = "force_n", *,
+                 od_path: str | Path = FORCE_SENSOR_EDS_PATH, integer: bool = False) -> None:
+        data_type = datatypes.INTEGER32 if integer else datatypes.REAL32
+        od = _dictionary(od_path, node_id, *_PROCESS_VALUE, data_type)
+        super().__init__(SlaveNode(node_id, od), sensor)
+        self.integer = integer
+        store = self.node.store
+        self._slot = store.entry(*_PROCESS_VALUE).slot
+        self._digits_slot = store.entry(*_DECIMAL_DIGITS).slot
+        store.commission(*_PROCESS_VALUE, 0 if integer else 0.0)
+        self.node.application_reset = self.end_cycle
+
+    def end_cycle(self) -> None:
+        """0x6130:01 from the plant force."""
+        force_n = self._read(self.sensor)
+        values = self.node.store.values
+        if self.integer:
+            scaled = round(force_n * 10 ** values[self._digits_slot])
+            values[self._slot] = max(-_I32_MAX - 1, min(_I32_MAX, scaled))
+        else:
+            values[self._slot] = force_n

@@ -1,0 +1,98 @@
+"""Typed errors of the master side, each with a one-line message that names the problem."""
+
+from __future__ import annotations
+
+from protocols.sdo import abort_description
+
+
+class CanopenError(Exception):
+    """Base of every error the drivers raise about the bus or a device."""
+
+
+class BusTimeout(CanopenError):  # noqa: N818 - the name the interface spec gives it
+    """Something awaited on the bus did not happen in time."""
+
+    def __init__(self, what: str, waited_s: float | None = None) -> None:
+        self.what = what
+        self.waited_s = waited_s
+        after = "" if waited_s is None else f" after {waited_s:.3g} s"
+        super().__init__(f"timed out{after} waiting for {what}")
+
+
+class SdoAbortError(CanopenError):
+    """An SDO transfer was aborted: by the device, or by the master (`reason` says why) when it
+    refused a request before the bus or broke off a transfer that went wrong."""
+
+    def __init__(self, node_id: int, index: int, sub: int, code: int,
+                 reason: str | None = None) -> None:
+        self.node_id = node_id
+        self.index = index
+        self.sub = sub
+        self.code = code
+        self.reason = reason
+        by_master = "" if reason is None else f", aborted by the master: {reason}"
+        super().__init__(f"node {node_id}: SDO abort 0x{code:08X} ({abort_description(code)}) "
+                         f"at 0x{index:04X}:{sub:02X}{by_master}")
+
+    @property
+    def local(self) -> bool:
+        """True when the master, not the device, aborted."""
+        return self.reason is not None
+
+
+class NodeMissingError(CanopenError):
+    """A node neither sent a boot-up/heartbeat nor answered an SDO probe."""
+
+    def __init__(self, node_id: int, waited_s: float) -> None:
+        self.node_id = node_id
+        self.waited_s = waited_s
+        super().__init__(f"node {node_id} missing: no boot-up, heartbeat or SDO answer "
+                         f"within {waited_s:.3g} s")
+
+
+class HeartbeatLostError(CanopenError):
+    """A monitored node's heartbeat stopped (time base chosen by the caller, in s)."""
+
+    def __init__(self, node_id: int, last_seen_s: float | None, timeout_s: float) -> None:
+        self.node_id = node_id
+        self.last_seen_s = last_seen_s
+        self.timeout_s = timeout_s
+        seen = "never seen" if last_seen_s is None else f"last seen at {last_seen_s:.3f} s"
+        super().__init__(f"node {node_id}: heartbeat lost ({seen}, timeout {timeout_s:.3g} s)")
+
+
+class DeviceFaultError(CanopenError):
+    """A device reported a fault (EMCY or CiA 402 fault state)."""
+
+    def __init__(self, node_id: int, error_code: int, name: str) -> None:
+        self.node_id = node_id
+        self.error_code = error_code
+        self.name = name
+        super().__init__(f"node {node_id}: device fault 0x{error_code:04X} ({name})")
+
+
+class HomingError(CanopenError):
+    """A drive reported a homing error (statusword bit 13 in homing mode)."""
+
+    def __init__(self, node_id: int, statusword: int) -> None:
+        self.node_id = node_id
+        self.statusword = statusword
+        super().__init__(f"node {node_id}: homing error (statusword 0x{statusword:04X})")
+
+
+class SafetyLimitError(CanopenError):
+    """A command was refused before it reached the bus because it exceeds a safety limit.
+
+    `limit` is a (min, max) range or a bound on the magnitude, in `unit` (SI).
+    """
+
+    def __init__(self, quantity: str, value: float, limit: float | tuple[float, float],
+                 unit: str) -> None:
+        self.quantity = quantity
+        self.value = value
+        self.limit = limit
+        self.unit = unit
+        bound = (f"[{limit[0]:.6g}, {limit[1]:.6g}]" if isinstance(limit, tuple)
+                 else f"±{limit:.6g}")
+        super().__init__(f"{quantity} {value:.6g} {unit} exceeds the safety limit {bound} {unit}; "
+                         f"command refused before the bus")

@@ -1,0 +1,118 @@
+"""What a procedure is: parameters, declared measurements, steps and a guaranteed teardown.
+
+A procedure is a plain object. The runtime validates its parameters from [procedure], calls
+`run(ctx)` and then, whatever happened, `teardown(ctx)`. It sees the bench only through the
+RunContext: drivers by node name, the cycle clock, the signal recorder, prompts, measurements.
+It never sees a plant: the runtime adds a simulated plant's truth to the results itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
+
+from pydantic import BaseModel, ConfigDict
+
+from procedures.reporting import ReportSection
+
+
+class ProcedureParameters(BaseModel):
+    """Base of every procedure's parameter model: unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A declared measurement: name (with its unit suffix), unit, optional limits (inclusive)."""
+
+    name: str
+    unit: str
+    low: float | None = None
+    high: float | None = None
+    description: str = ""
+
+    def passed(self, value: float) -> bool:
+        """True when `value` is finite and inside the limits that are set."""
+        return (math.isfinite(value) and (self.low is None or value >= self.low)
+                and (self.high is None or value <= self.high))
+
+
+class RunContext(Protocol):
+    """What the runtime hands a procedure (see bench.context.BenchContext)."""
+
+    params: Any
+    """The procedure's validated parameter model."""
+    nodes: Mapping[str, Any]
+    """Every driver of the bench by node name (EposDrive, SliderAxis, encoder, ...)."""
+    drives: Mapping[str, Any]
+    """The motion drives among `nodes` (those with CiA 402 and cyclic set-points)."""
+
+    @property
+    def time_s(self) -> float:
+        """Bench time (s): simulated seconds in lock-step, nominal SYNC time in real time."""
+        ...
+
+    @property
+    def cycle_period_s(self) -> float:
+        """Communication cycle period (s)."""
+        ...
+
+    def cycle(self) -> None:
+        """Send every drive's RPDOs, send SYNC, wait for this cycle's TPDOs."""
+        ...
+
+    def record(self, **signals: float) -> None:
+        """Record one row of signals (SI, unit in the name) at the current bench time."""
+        ...
+
+    def progress(self, fraction: float, step: str) -> None:
+        """Report progress (0..1) and the current step on the operator's terminal."""
+        ...
+
+    def prompt(self, action: str, message: str) -> str:
+        """Ask the operator for `action` (e.g. "clamp_output"); returns the acknowledgement."""
+        ...
+
+    def measure(self, name: str, value: float) -> bool:
+        """Take the declared measurement `name`; returns whether it is within its limits."""
+        ...
+
+    def fit(self, name: str, result: object) -> None:
+        """Store a fit result (a dataclass or mapping with value and uncertainty)."""
+        ...
+
+
+class Procedure:
+    """Base of every procedure. Subclasses set the class attributes and implement `run`."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    default_bench: ClassVar[str]
+    parameters: ClassVar[type[ProcedureParameters]] = ProcedureParameters
+    measurements: ClassVar[tuple[Measurement, ...]] = ()
+
+    @classmethod
+    def measurement(cls, name: str) -> Measurement:
+        """The declaration of measurement `name`; KeyError names undeclared ones."""
+        for declared in cls.measurements:
+            if declared.name == name:
+                return declared
+        raise KeyError(f"{cls.name}: measurement {name!r} is not declared")
+
+    def run(self, ctx: RunContext) -> None:
+        """The procedure's steps."""
+        raise NotImplementedError
+
+    def report_sections(self) -> tuple[ReportSection, ...]:
+        """The procedure's part of the run report (figures, tables), built from what `run`
+        measured; called after teardown, also for an aborted run (with what it has)."""
+        return ()
+
+    def teardown(self, ctx: RunContext) -> None:
+        """Leave every drive safe whatever happened: each drive's safe_stop, cycling the clock
+        so a lock-step plant runs on while the drive ramps down (safe_stop never raises)."""
+        for drive in ctx.drives.values():
+            drive.safe_stop(step=ctx.cycle)

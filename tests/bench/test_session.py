@@ -1,0 +1,153 @@
+"""`bench run` end to end on the in-process simulated bench: outcomes, run folder, aborts."""
+
+import json
+import tomllib
+from pathlib import Path
+
+import can
+import pyarrow.parquet as pq
+import pytest
+
+import bench.session
+from bench.cli import main
+from drivers.network import MasterNetwork
+from procedures.drive_check import DriveCheck
+from protocols.od import EPOS4_EDS_PATH
+
+
+def run(capsys: pytest.CaptureFixture[str], out: Path, *args: str) -> tuple[int, str, dict]:
+    """`bench run drive-check ARGS --out OUT`: exit code, stderr, results.json."""
+    code = main(["run", "drive-check", "--out", str(out), *args])
+    stdout, stderr = capsys.readouterr()
+    folder = Path(stdout.split()[-1])
+    return code, stderr, json.loads((folder / "results.json").read_text())
+
+
+def folder_of(results: dict, out: Path) -> Path:
+    return out / results["run_id"]
+
+
+def test_drive_check_passes_and_leaves_a_complete_folder(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, stderr, results = run(capsys, tmp_path)
+    assert (code, stderr, results["outcome"]) == (0, "", "PASS")
+    assert results["bench"] == "single-drive" and results["simulated"] is True
+    following = results["measurements"]["max_following_error_rad"]
+    assert following["unit"] == "rad" and following["passed"] and following["high"] == 0.05
+    assert results["fits"]["motor1_cst_velocity_ramp"]["slope_stderr"] > 0
+    truth = results["sim_truth"]["axes"]["motor1"]
+    acceleration = results["measurements"]["cst_acceleration_rad_s2"]["value"]
+    expected = (0.01 - truth["coulomb_nm"]) / truth["inertia_kg_m2"]
+    assert acceleration == pytest.approx(expected, rel=0.05)
+    stats = results["cycle_stats"]
+    assert stats["clock"] == "lockstep" and stats["count"] > 300
+    assert 0 < results["bus_load"]["load_fraction"] < 0.7
+    folder = folder_of(results, tmp_path)
+    config = tomllib.loads((folder / "config.toml").read_text())
+    assert config["nodes"]["motor1"]["node_id"] == 1 and config["bench"]["substeps"] == 10
+    signals = pq.read_table(folder / "signals.parquet")
+    assert signals.num_rows > 300 and "motor1_position_rad" in signals.column_names
+    assert (folder / "signals.rrd").stat().st_size > 0
+    assert "measurement max_following_error_rad" in (folder / "run.log").read_text()
+    assert main(["runs", "--out", str(tmp_path)]) == 0
+    listed = capsys.readouterr().out
+    assert results["run_id"] in listed and "PASS" in listed and "5/5 in limits" in listed
+
+
+def test_same_seed_gives_identical_measurements(capsys: pytest.CaptureFixture[str],
+                                                tmp_path: Path) -> None:
+    first = run(capsys, tmp_path, "--seed", "7")[2]
+    effective = folder_of(first, tmp_path) / "config.toml"  # the effective config repeats it
+    second = run(capsys, tmp_path, "--config", str(effective), "--seed", "7")[2]
+    assert first["run_id"] != second["run_id"] and second["seed"] == 7
+    assert first["measurements"] == second["measurements"]
+    assert first["fits"] == second["fits"]
+
+
+def test_trace_holds_every_frame_of_the_run(capsys: pytest.CaptureFixture[str],
+                                            tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    seen = {"tx": 0, "rx": 0}
+
+    class CountingNetwork(MasterNetwork):
+        def __init__(self, bus: can.BusABC, **kwargs) -> None:
+            tap = kwargs.pop("on_frame")
+
+            def counting(msg: can.Message, is_tx: bool) -> None:
+                seen["tx" if is_tx else "rx"] += 1
+                tap(msg, is_tx)
+            super().__init__(bus, on_frame=counting, **kwargs)
+
+    monkeypatch.setattr(bench.session, "MasterNetwork", CountingNetwork)
+    results = run(capsys, tmp_path)[2]
+    frames = list(can.LogReader(folder_of(results, tmp_path) / "trace.asc"))
+    assert sum(not f.is_rx for f in frames) == seen["tx"] == results["frames"]["tx"]
+    assert sum(f.is_rx for f in frames) == seen["rx"] == results["frames"]["rx"]
+    syncs = sum(f.arbitration_id == 0x080 for f in frames)
+    assert syncs == results["cycle_stats"]["count"]
+
+
+def assert_aborted(code: int, stderr: str, results: dict, *needles: str) -> None:
+    assert code == 3 and results["outcome"] == "ABORTED"
+    assert stderr.count("\n") == 1 and stderr.startswith("bench: aborted: ")
+    for needle in needles:
+        assert needle in stderr and needle in results["reason"]
+
+
+def test_missing_node_aborts(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, stderr, results = run(capsys, tmp_path, "--set", "nodes.motor1.node_id=5",
+                                "--set", "nodes.motor1.boot_timeout_s=0.2",
+                                "--set", "nodes.motor1.sdo_timeout_s=0.1")
+    assert_aborted(code, stderr, results, "node 5 missing")
+    assert results["measurements"] == {}
+
+
+def test_sdo_abort_is_named_with_its_code(capsys: pytest.CaptureFixture[str],
+                                          tmp_path: Path) -> None:
+    # The master's EDS allows more than the device does: the device aborts the write.
+    eds = EPOS4_EDS_PATH.read_text()
+    at = eds.index("HighLimit=50000", eds.index("[607F]"))
+    lax = tmp_path / "lax.eds"
+    lax.write_text(eds[:at] + "HighLimit=90000" + eds[at + len("HighLimit=50000"):])
+    code, stderr, results = run(capsys, tmp_path / "runs", "--set",
+                                f"nodes.motor1.od_file='{lax}'", "--set",
+                                "nodes.motor1.max_velocity_rad_s=6000")
+    assert_aborted(code, stderr, results, "node 1: SDO abort 0x06090031", "at 0x607F:00")
+
+
+def test_heartbeat_loss_aborts_and_keeps_the_data(capsys: pytest.CaptureFixture[str],
+                                                  tmp_path: Path) -> None:
+    code, stderr, results = run(
+        capsys, tmp_path, "--set", "nodes.motor1.heartbeat_timeout_s=0.15",
+        "--set", "sim.faults=[{ kind = 'heartbeat_stop', node_id = 1, at_s = 0.05 }]")
+    assert_aborted(code, stderr, results, "node 1: heartbeat lost")
+    folder = folder_of(results, tmp_path)
+    cycles = results["cycle_stats"]["count"]
+    assert 150 < cycles < 300
+    rows = pq.read_table(folder / "signals.parquet").num_rows
+    assert cycles - 2 <= rows <= cycles  # the failing cycle and teardown's are not recorded
+    assert sum(1 for _ in can.LogReader(folder / "trace.asc")) == sum(results["frames"].values())
+
+
+def test_interrupt_runs_teardown_and_aborts(capsys: pytest.CaptureFixture[str], tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    def interrupted(*_args: object) -> None:
+        raise KeyboardInterrupt
+    monkeypatch.setattr(DriveCheck, "_cst", interrupted)
+    code, stderr, results = run(capsys, tmp_path)
+    assert_aborted(code, stderr, results, "interrupted (Ctrl-C)")
+    controlwords = [bytes(f.data[4:6]) for f in can.LogReader(
+        folder_of(results, tmp_path) / "trace.asc")
+        if f.arbitration_id == 0x601 and bytes(f.data[:4]) == b"\x2b\x40\x60\x00"]
+    assert controlwords[-2:] == [b"\x02\x00", b"\x00\x00"]  # teardown: quick stop, disable
+    assert results["measurements"]["max_following_error_rad"]["passed"]
+
+
+def test_bus_load_is_checked_before_the_first_sync(capsys: pytest.CaptureFixture[str],
+                                                   tmp_path: Path) -> None:
+    code, stderr, results = run(capsys, tmp_path, "--set", "bench.bitrate=500000")
+    assert code == 0 and stderr.startswith("bench: warning: bus load 84% per cycle")
+    assert results["bus_load"]["warning"] is True
+    code, stderr, results = run(capsys, tmp_path, "--set", "bench.bitrate=125000")
+    assert_aborted(code, stderr, results, "bus load 336.0%")
+    assert results["cycle_stats"] is None  # refused before a clock existed
