@@ -19,7 +19,12 @@ from typing import Any, Literal, Self, TextIO
 from pydantic import BaseModel, Field, model_validator
 
 from bench.config import RunConfig, StrictModel
-from bench.sim.sensor_nodes import ENCODER_EDS_PATH, FORCE_SENSOR_EDS_PATH
+from bench.sim.sensor_nodes import (
+    ENCODER_EDS_PATH,
+    FORCE_SENSOR_EDS_PATH,
+    encoder_dictionary,
+    force_sensor_dictionary,
+)
 from drivers.encoder import Encoder
 from drivers.epos import DriveConfig, DriveLimits, EposDrive
 from drivers.force_sensor import ForceSensor
@@ -147,14 +152,17 @@ def _slider(network: MasterNetwork, node: SliderNodeConfig, cycle_period_s: floa
 
 def _encoder(network: MasterNetwork, node: EncoderNodeConfig, cycle_period_s: float
              ) -> Encoder:
-    return Encoder(network, node.node_id, node.od(ENCODER_EDS_PATH), node.counts_per_rev,
+    od = encoder_dictionary(node.node_id, signed=node.signed,
+                            od_path=node.od_file or ENCODER_EDS_PATH)
+    return Encoder(network, node.node_id, od, node.counts_per_rev,
                    node.gear_ratio, NodeConfig(**node.communication(cycle_period_s)))
 
 
 def _force_sensor(network: MasterNetwork, node: ForceSensorNodeConfig, cycle_period_s: float
                   ) -> ForceSensor:
-    return ForceSensor(network, node.node_id, node.od(FORCE_SENSOR_EDS_PATH),
-                       NodeConfig(**node.communication(cycle_period_s)))
+    od = force_sensor_dictionary(node.node_id, integer=node.integer,
+                                 od_path=node.od_file or FORCE_SENSOR_EDS_PATH)
+    return ForceSensor(network, node.node_id, od, NodeConfig(**node.communication(cycle_period_s)))
 
 
 def _drive_frames(drive: EposDrive) -> list[int]:

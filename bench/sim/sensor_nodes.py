@@ -2,7 +2,8 @@
 
 Both read one plant sensor (`Plant.read_sensor(name)`, SI) at the end of every cycle and send
 it in TPDO1 on SYNC (the EDS defaults). Their dictionaries are the EDS files in
-bench/sim/data; the master must load the same file with the same value-type option.
+bench/sim/data; the master must load the same file with the same value-type option
+(`encoder_dictionary`, `force_sensor_dictionary`).
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ _U32 = 1 << 32
 _I32_MAX = (1 << 31) - 1
 
 
-def _dictionary(path: str | Path, node_id: int, index: int, sub: int,
-                data_type: int) -> canopen.ObjectDictionary:
+def _retyped(path: str | Path, node_id: int, index: int, sub: int,
+             data_type: int) -> canopen.ObjectDictionary:
     """The parsed EDS with the process value at index:sub typed `data_type`."""
     od = load_od(path, node_id)
     var = find_variable(od, index, sub)
@@ -42,6 +43,23 @@ def _dictionary(path: str | Path, node_id: int, index: int, sub: int,
         raise ValueError(f"{path}: no process value object 0x{index:04X}:{sub:02X}")
     var.data_type = data_type
     return od
+
+
+def encoder_dictionary(node_id: int, *, signed: bool = False,
+                       od_path: str | Path = ENCODER_EDS_PATH) -> canopen.ObjectDictionary:
+    """The encoder's dictionary with 0x6004 UNSIGNED32, or INTEGER32 when `signed`; the
+    master should load it the same way."""
+    return _retyped(od_path, node_id, _POSITION_VALUE, 0,
+                    datatypes.INTEGER32 if signed else datatypes.UNSIGNED32)
+
+
+def force_sensor_dictionary(node_id: int, *, integer: bool = False,
+                            od_path: str | Path = FORCE_SENSOR_EDS_PATH
+                            ) -> canopen.ObjectDictionary:
+    """The force sensor's dictionary with 0x6130:01 REAL32, or INTEGER32 when `integer`; the
+    master should load it the same way."""
+    return _retyped(od_path, node_id, *_PROCESS_VALUE,
+                    datatypes.INTEGER32 if integer else datatypes.REAL32)
 
 
 class _SensorNode(VirtualDevice):
@@ -65,20 +83,21 @@ class EncoderNode(_SensorNode):
     """CiA 406 incremental encoder on the plant angle `sensor` (rad).
 
     0x6004 position value (counts, UNSIGNED32 wrapping modulo 2^32, or INTEGER32 when
-    `signed`) = angle * 0x6001 / 2 pi, negated when 0x6000 bit 0 is set, counted from 0 at
-    power-on; writing 0x6003 makes the current position read the preset value.
+    `signed`) = angle * gear_ratio * 0x6001 / 2 pi, negated when 0x6000 bit 0 is set, counted
+    from 0 at power-on; writing 0x6003 makes the current position read the preset value.
     counts_per_rev: stored value of 0x6001 (None keeps the EDS default, 2000).
+    gear_ratio: encoder revolutions per revolution of the sensed angle.
     """
 
     kind = "encoder"
 
     def __init__(self, node_id: int, sensor: str = "output_angle_rad", *,
                  od_path: str | Path = ENCODER_EDS_PATH, counts_per_rev: int | None = None,
-                 signed: bool = False) -> None:
-        data_type = datatypes.INTEGER32 if signed else datatypes.UNSIGNED32
-        od = _dictionary(od_path, node_id, _POSITION_VALUE, 0, data_type)
+                 gear_ratio: float = 1.0, signed: bool = False) -> None:
+        od = encoder_dictionary(node_id, signed=signed, od_path=od_path)
         super().__init__(SlaveNode(node_id, od), sensor)
         self.signed = signed
+        self._revs_per_rad = gear_ratio / (2.0 * math.pi)
         store = self.node.store
         if counts_per_rev is not None:
             store.commission(_UNITS_PER_REV, 0, counts_per_rev)
@@ -91,7 +110,7 @@ class EncoderNode(_SensorNode):
 
     def _raw_counts(self) -> int:
         values = self.node.store.values
-        counts = round(self._read(self.sensor) * values[self._units_slot] / (2.0 * math.pi))
+        counts = round(self._read(self.sensor) * self._revs_per_rad * values[self._units_slot])
         return -counts if values[self._direction_slot] & 1 else counts
 
     def _power_on(self) -> None:
@@ -121,8 +140,7 @@ class ForceSensorNode(_SensorNode):
 
     def __init__(self, node_id: int, sensor: str = "force_n", *,
                  od_path: str | Path = FORCE_SENSOR_EDS_PATH, integer: bool = False) -> None:
-        data_type = datatypes.INTEGER32 if integer else datatypes.REAL32
-        od = _dictionary(od_path, node_id, *_PROCESS_VALUE, data_type)
+        od = force_sensor_dictionary(node_id, integer=integer, od_path=od_path)
         super().__init__(SlaveNode(node_id, od), sensor)
         self.integer = integer
         store = self.node.store

@@ -14,7 +14,7 @@ from protocols.nmt import NmtCommand
 
 
 def test_device_kinds_by_name():
-    assert device_class("epos4") is EposDrive and device_class("epos") is EposDrive
+    assert device_class("epos4") is EposDrive
     assert device_class("encoder") is EncoderNode
     assert device_class("force_sensor") is ForceSensorNode
     with pytest.raises(ValueError, match="unknown device kind 'vsa'"):
@@ -22,7 +22,7 @@ def test_device_kinds_by_name():
 
 
 def _epos(node_id: int) -> SimpleNamespace:
-    return SimpleNamespace(kind="epos", node_id=node_id, od_file=None, increments_per_rev=2048,
+    return SimpleNamespace(kind="epos4", node_id=node_id, od_file=None, increments_per_rev=2048,
                            rated_torque_micro_nm=300_000)
 
 
@@ -36,9 +36,11 @@ def _config(nodes: dict, faults=()) -> SimpleNamespace:
 
 def test_single_drive_bench_from_a_run_configuration(channel):
     bus = can.Bus(interface="virtual", channel=channel)
-    fault = SimpleNamespace(kind="heartbeat_stop", node_id=3, at_s=1.0)
+    fault = SimpleNamespace(kind="heartbeat_stop", node_id=3, at_s=1.0, emcy_code=0x1000)
     nodes = {"motor1": _epos(1), "motor2": _epos(2), "motor3": _epos(3),
-             "output": SimpleNamespace(kind="encoder", node_id=10, counts_per_rev=2000)}
+             "output": SimpleNamespace(kind="encoder", node_id=10, od_file=None,
+                                       counts_per_rev=2000, gear_ratio=4.0, sensor=None,
+                                       signed=False)}
     try:
         sim = build_single_drive(bus, _config(nodes, [fault]))
         assert sim.plant.axes == ("motor1", "motor2", "motor3")

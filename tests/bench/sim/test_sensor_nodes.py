@@ -64,13 +64,13 @@ def test_encoder_counts_from_power_on_and_wraps_as_unsigned(make_bench):
     assert raw.read(5, 0x6004) == 10_000 - 500
 
 
-def test_signed_encoder_with_its_own_resolution(make_bench):
+def test_signed_encoder_with_its_own_resolution_behind_a_gear(make_bench):
     plant = FreeMotorPlant([FreeMotorParams()])
-    raw = make_bench([EncoderNode(6, "motor1_angle_rad", counts_per_rev=4096, signed=True)],
-                     plant)
+    raw = make_bench([EncoderNode(6, "motor1_angle_rad", counts_per_rev=4096, gear_ratio=0.5,
+                                  signed=True)], plant)
     plant.set_state(0, -2.0 * math.pi)
     raw.nmt(NmtCommand.START)
-    assert struct.unpack("<i", _tpdo(raw, 0x186)) == (-4096,)
+    assert struct.unpack("<i", _tpdo(raw, 0x186)) == (-2048,)
 
 
 def test_force_sensor_sends_newtons_as_real32(make_bench):

@@ -203,3 +203,16 @@ def test_short_rpdo_is_dropped_with_emcy_8210(raw):
     raw.sync()
     emcys = [decode_emcy(bytes(m.data)) for m in raw.frames if m.arbitration_id == 0x84]
     assert [e.error_code for e in emcys] == [0x8210] and _node(raw).store.get(0x6040) == 0
+
+
+def test_acyclic_synchronous_tpdo_goes_out_at_sync_after_a_change(raw):
+    _remap_tpdo1(raw, [0x60410010], transmission_type=0)
+    raw.nmt(NmtCommand.START, NODE)
+    store = _node(raw).store
+    cycles = []
+    for cycle in range(1, 7):
+        if cycle == 4:
+            store.set(0x6041, 0, 0x0237)
+        if 0x184 in _ids(raw.sync()):
+            cycles.append(cycle)
+    assert cycles == [1, 4]
