@@ -9,15 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol
 
-
-@dataclass(frozen=True, slots=True)
-class TrackerSample:
-    """One tracker frame: time (s), marker position (m) in the bench frame, validity."""
-
-    time_s: float
-    x_m: float
-    y_m: float
-    valid: bool
+from protocols.tracking import TrackerSample
 
 
 class Tracker(Protocol):

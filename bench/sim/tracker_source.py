@@ -4,8 +4,8 @@ Frames are captured on the plant's clock at `rate_hz` (at the first plant step a
 frame time), get seeded Gaussian noise, and become visible to `poll` `latency_s` after capture.
 Dropouts (marker occlusion) start at a frame with `dropout_probability` and last
 `dropout_length_frames` frames; a dropped frame is delivered with valid False and NaN position.
-The sample has the shape of `drivers.tracker.TrackerSample` (bench/sim does not import drivers),
-so this source satisfies the `drivers.tracker.Tracker` protocol the runtime hands a procedure.
+The sample is `protocols.tracking.TrackerSample`, so this source satisfies the
+`drivers.tracker.Tracker` protocol the runtime hands a procedure.
 """
 
 from __future__ import annotations
@@ -14,20 +14,11 @@ import math
 import random
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
-
-@dataclass(frozen=True, slots=True)
-class TrackerSample:
-    """One tracker frame: capture time (s), marker position (m) in the bench frame, validity."""
-
-    time_s: float
-    x_m: float
-    y_m: float
-    valid: bool
+from protocols.tracking import TrackerSample
 
 
 class TrackerParams(BaseModel):
