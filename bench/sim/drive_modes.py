@@ -82,6 +82,29 @@ class OperatingMode:
         return True
 
 
+class ProfileFollower(OperatingMode):
+    """A mode whose position loop tracks a trapezoidal profile, then holds its end (PPM, the
+    moves of homing)."""
+
+    def __init__(self, drive: EposDrive) -> None:
+        super().__init__(drive)
+        self._profile: TrapezoidProfile | None = None
+        self._demand_rad = 0.0
+
+    def follow_profile(self, dt_s: float) -> float:
+        """Motor torque (N m) of the position loop on the profile advanced by `dt_s` (s), with
+        its velocity as feed-forward; on the held demand once the profile is done or absent."""
+        profile = self._profile
+        feedforward = 0.0
+        if profile is not None and not profile.done:
+            profile.advance(dt_s)
+            self._demand_rad = profile.position_rad
+            feedforward = profile.velocity_rad_s
+        return self.loops.position(dt_s, self._demand_rad,
+                                   self._position(self._axis) - self.drive.zero_rad,
+                                   self._velocity(self._axis), feedforward)
+
+
 class NoMode(OperatingMode):
     """0x6060 holds no supported mode (a dictionary default): enabled, but no torque."""
 
@@ -212,7 +235,7 @@ class ProfileVelocity(OperatingMode):
         self.status_bits = Statusword.TARGET_REACHED if self._ramp.done else 0
 
 
-class ProfilePosition(OperatingMode):
+class ProfilePosition(ProfileFollower):
     """PPM: trapezoidal moves to 0x607A (0x6081 limited by 0x607F, 0x6083, 0x6084).
 
     New set-point on the 0 -> 1 edge of bit 4 (acknowledged in statusword bit 12 until bit 4
@@ -225,11 +248,9 @@ class ProfilePosition(OperatingMode):
         super().__init__(drive)
         self._target = self.slot(0x607A)
         self._window = self.slot(0x6067)
-        self._profile: TrapezoidProfile | None = None
         self._pending_rad: float | None = None
         self._target_increments = 0
         self._target_rad = 0.0
-        self._demand_rad = 0.0
         self._acknowledged = False
         self._halted = False
 
@@ -291,15 +312,7 @@ class ProfilePosition(OperatingMode):
             self._move_to(target_rad)
 
     def torque_nm(self, dt_s: float) -> float:
-        profile = self._profile
-        feedforward = 0.0
-        if profile is not None and not profile.done:
-            profile.advance(dt_s)
-            self._demand_rad = profile.position_rad
-            feedforward = profile.velocity_rad_s
-        return self.loops.position(dt_s, self._demand_rad,
-                                   self._position(self._axis) - self.drive.zero_rad,
-                                   self._velocity(self._axis), feedforward)
+        return self.follow_profile(dt_s)
 
     def end_cycle(self) -> None:
         profile = self._profile

@@ -13,7 +13,7 @@ from __future__ import annotations
 import enum
 from typing import TYPE_CHECKING
 
-from bench.sim.drive_modes import OperatingMode
+from bench.sim.drive_modes import ProfileFollower
 from bench.sim.motion_profile import TrapezoidProfile, VelocityRamp
 from protocols.cia402 import Controlword, Statusword
 
@@ -35,17 +35,15 @@ class _Phase(enum.Enum):
     DONE = "homing attained"
 
 
-class Homing(OperatingMode):
+class Homing(ProfileFollower):
     """Homing by current position or current threshold (see the module docstring)."""
 
     def __init__(self, drive: EposDrive) -> None:
         super().__init__(drive)
         self._phase = _Phase.IDLE
-        self._demand_rad = 0.0
         self._direction = 1.0
         self._threshold_nm = 0.0
         self._ramp = VelocityRamp(0.0, 0.0, 1.0, 1.0)
-        self._profile: TrapezoidProfile | None = None
 
     def start(self) -> None:
         self._demand_rad = self.drive.position_rad()
@@ -94,15 +92,7 @@ class Homing(OperatingMode):
     def torque_nm(self, dt_s: float) -> float:
         if self._phase is _Phase.SEARCH:
             return self.loops.velocity(dt_s, self._ramp.advance(dt_s), self._velocity(self._axis))
-        profile = self._profile
-        feedforward = 0.0
-        if profile is not None:
-            profile.advance(dt_s)
-            self._demand_rad = profile.position_rad
-            feedforward = profile.velocity_rad_s
-        return self.loops.position(dt_s, self._demand_rad,
-                                   self._position(self._axis) - self.drive.zero_rad,
-                                   self._velocity(self._axis), feedforward)
+        return self.follow_profile(dt_s)
 
     def end_cycle(self) -> None:
         if self._phase is _Phase.SEARCH and abs(self.loops.demand_nm) >= self._threshold_nm:
