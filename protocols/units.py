@@ -53,17 +53,30 @@ _TORQUE = {
 }
 
 
-def _device_integer(value: float, objects: dict[int, tuple[str, int]], index: int,
+def _with_ranges(objects: dict[int, tuple[str, int]]) -> dict[int, tuple[str, int, int, int]]:
+    """index -> (name, data type, lowest, highest value), so a conversion looks up once."""
+    return {index: (name, data_type, *value_range(data_type))
+            for index, (name, data_type) in objects.items()}
+
+
+_POSITION_RANGES = _with_ranges(_POSITION)
+_VELOCITY_RANGES = _with_ranges(_VELOCITY)
+_ACCELERATION_RANGES = _with_ranges(_ACCELERATION)
+_TORQUE_RANGES = _with_ranges(_TORQUE)
+
+
+def _device_integer(value: float, objects: dict[int, tuple[str, int, int, int]], index: int,
                     unit: str) -> int:
     """`value` rounded, checked against the data type of object `index` of `objects`."""
-    if index not in objects:
+    entry = objects.get(index)
+    if entry is None:
         raise ValueError(f"0x{index:04X} takes no value in {unit}")
-    name, data_type = objects[index]
-    low, high = value_range(data_type)
-    if not (math.isfinite(value) and low <= round(value) <= high):
+    name, data_type, low, high = entry
+    rounded = round(value) if math.isfinite(value) else None
+    if rounded is None or not low <= rounded <= high:
         raise ValueError(f"0x{index:04X} {name}: {value:.6g} {unit} outside "
                          f"{type_name(data_type)} range [{low}, {high}]")
-    return round(value)
+    return rounded
 
 
 @dataclass(frozen=True)
@@ -105,7 +118,7 @@ class DriveUnits:
 
     def rad_to_increments(self, angle_rad: float, index: int = 0x607A) -> int:
         """Motor-shaft angle -> increments for position object `index`."""
-        return _device_integer(angle_rad * self._increments_per_rad, _POSITION, index,
+        return _device_integer(angle_rad * self._increments_per_rad, _POSITION_RANGES, index,
                                "increments")
 
     def increments_to_rad(self, increments: int) -> float:
@@ -114,7 +127,7 @@ class DriveUnits:
 
     def rad_s_to_rpm(self, velocity_rad_s: float, index: int = 0x60FF) -> int:
         """Motor-shaft velocity -> rpm for velocity object `index`."""
-        return _device_integer(velocity_rad_s * _RPM_PER_RAD_S, _VELOCITY, index, "rpm")
+        return _device_integer(velocity_rad_s * _RPM_PER_RAD_S, _VELOCITY_RANGES, index, "rpm")
 
     def rpm_to_rad_s(self, rpm: int) -> float:
         """rpm -> motor-shaft velocity in rad/s."""
@@ -122,7 +135,7 @@ class DriveUnits:
 
     def rad_s2_to_rpm_s(self, acceleration_rad_s2: float, index: int = 0x6083) -> int:
         """Motor-shaft acceleration -> rpm/s for acceleration object `index`."""
-        return _device_integer(acceleration_rad_s2 * _RPM_PER_RAD_S, _ACCELERATION, index,
+        return _device_integer(acceleration_rad_s2 * _RPM_PER_RAD_S, _ACCELERATION_RANGES, index,
                                "rpm/s")
 
     def rpm_s_to_rad_s2(self, rpm_s: int) -> float:
@@ -131,7 +144,8 @@ class DriveUnits:
 
     def nm_to_permille(self, torque_nm: float, index: int = 0x6071) -> int:
         """Motor torque -> per-mille of rated torque for torque object `index`."""
-        return _device_integer(torque_nm * self._permille_per_nm, _TORQUE, index, "per-mille")
+        return _device_integer(torque_nm * self._permille_per_nm, _TORQUE_RANGES, index,
+                               "per-mille")
 
     def permille_to_nm(self, permille: int) -> float:
         """Per-mille of rated torque -> motor torque in N m."""
