@@ -13,10 +13,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from matplotlib.figure import Figure
 from pydantic import Field
 
 from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
 from procedures.fits import fit_line
+from procedures.reporting import ReportSection
 from protocols.cia402 import Mode, State
 
 
@@ -51,6 +53,10 @@ class DriveCheck(Procedure):
                     description="largest relative standard error of the acceleration fits"),
     )
 
+    def __init__(self) -> None:
+        self._times_s: list[float] = []
+        self._rows: list[dict[str, float]] = []
+
     def run(self, ctx: RunContext) -> None:
         """Enable, CSP, CST (see the module docstring)."""
         p: DriveCheckParameters = ctx.params
@@ -74,6 +80,35 @@ class DriveCheck(Procedure):
                         f"{name}_target_torque_nm": torques.get(name, math.nan),
                         f"{name}_torque_nm": drive.torque_nm}
         ctx.record(**signals)
+        self._times_s.append(ctx.time_s)
+        self._rows.append(signals)
+
+    def report_sections(self) -> tuple[ReportSection, ...]:
+        """Position against set-point, velocity and torque of every drive over the check."""
+        if not self._rows:
+            return ()
+        figure = Figure(figsize=(9, 7))
+        axes = figure.subplots(3, 1, sharex=True)
+        times = np.array(self._times_s)
+        for name in {key.rsplit("_position_rad", 1)[0] for key in self._rows[0]
+                     if key.endswith("_position_rad") and "target" not in key}:
+            column = {key: np.array([row[key] for row in self._rows]) for key in self._rows[0]
+                      if key.startswith(name + "_")}
+            axes[0].plot(times, column[f"{name}_position_rad"], label=f"{name} actual")
+            axes[0].plot(times, column[f"{name}_target_position_rad"], "--",
+                         label=f"{name} CSP set-point")
+            axes[1].plot(times, column[f"{name}_velocity_rad_s"], label=name)
+            axes[2].plot(times, column[f"{name}_torque_nm"], label=f"{name} actual")
+            axes[2].plot(times, column[f"{name}_target_torque_nm"], "--",
+                         label=f"{name} CST target")
+        for ax, label in zip(axes, ("position (rad)", "velocity (rad/s)", "torque (N m)"),
+                             strict=True):
+            ax.set_ylabel(label)
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="best", fontsize="small")
+        axes[-1].set_xlabel("bench time (s)")
+        return (ReportSection("Drive response", figures=(
+            ("CSP cosine move, then CST push and brake (motor shaft)", figure),)),)
 
     def _csp(self, ctx: RunContext, p: DriveCheckParameters) -> None:
         """Cosine move and hold; following error and final position error."""
