@@ -9,6 +9,7 @@ count as late frames. Both keep CycleStats, recorded in every run.
 
 from __future__ import annotations
 
+import os
 import time
 from array import array
 from collections.abc import Sequence
@@ -24,6 +25,27 @@ LOCKSTEP_TIMEOUT_S = 1.0
 """Longest wall time a lock-step cycle waits for its TPDOs before the run aborts (s)."""
 SPIN_S = 0.3e-3
 """Final stretch before a real-time deadline spent spinning instead of sleeping (s)."""
+REALTIME_PRIORITY = 50
+"""SCHED_FIFO priority a real-time run asks for (Linux, root or CAP_SYS_NICE)."""
+
+
+def raise_priority(priority: int = REALTIME_PRIORITY) -> tuple[int, int] | None:
+    """Run this process under SCHED_FIFO at `priority` where the OS allows it, as real-time
+    test benches do, so other processes cannot delay a SYNC by a time slice. Returns the
+    previous (policy, priority) to restore, or None when the scheduler could not be changed
+    (not Linux, or neither root nor CAP_SYS_NICE)."""
+    try:
+        previous = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError):
+        return None
+    return previous
+
+
+def restore_priority(previous: tuple[int, int] | None) -> None:
+    """Undo `raise_priority` (its return value); nothing to do for None."""
+    if previous is not None:
+        os.sched_setscheduler(0, previous[0], os.sched_param(previous[1]))
 
 
 class SyncNode(Protocol):
@@ -61,6 +83,9 @@ class CycleStats:
     jitter_max_us: float | None
     wall_s: float
     sim_s_per_wall_s: float | None
+    scheduler: str = "default"
+    """The bench process's CPU scheduling during the run ("SCHED_FIFO 50" when a real-time
+    run could raise its priority, else "default")."""
 
 
 class LockstepClock:
@@ -101,6 +126,9 @@ class LockstepClock:
                              LOCKSTEP_TIMEOUT_S) from None
         self.network.check_heartbeats()
 
+    def close(self) -> None:
+        """Nothing to release: lock-step changes no process state."""
+
     def stats(self) -> CycleStats:
         """Statistics so far (wall time from the first SYNC)."""
         wall_s = _since(self._started)
@@ -130,6 +158,8 @@ class RealtimeClock:
         self._deadline = 0.0
         self._last_sync: float | None = None
         self._intervals_s = array("d")
+        self.scheduler = "default"
+        self._previous_priority: tuple[int, int] | None = None
 
     @property
     def time_s(self) -> float:
@@ -149,6 +179,9 @@ class RealtimeClock:
     def cycle(self) -> None:
         """One cycle: SYNC at its deadline, then the TPDOs until the next deadline."""
         if self._started is None:
+            self._previous_priority = raise_priority()
+            if self._previous_priority is not None:
+                self.scheduler = f"SCHED_FIFO {REALTIME_PRIORITY}"
             self._started = self._deadline = time.perf_counter()
         now = self._sleep_until(self._deadline)
         if now - self._deadline > 0.5 * self.period_s:
@@ -167,6 +200,11 @@ class RealtimeClock:
             self.late_frames += self.expected_tpdos - self.network.fresh_count
         self.network.check_heartbeats()
 
+    def close(self) -> None:
+        """Give the process its scheduling back (the run's cycles are over)."""
+        restore_priority(self._previous_priority)
+        self._previous_priority = None
+
     def stats(self) -> CycleStats:
         """Statistics so far, jitter percentiles over every SYNC interval."""
         wall_s = _since(self._started)
@@ -177,7 +215,7 @@ class RealtimeClock:
                           if jitter_us.size else (None, None, None))
         return CycleStats(self.name, self.period_s, self.count, self.overruns,
                           self.late_frames, p50, p99, peak, wall_s,
-                          self.time_s / wall_s if wall_s > 0 else None)
+                          self.time_s / wall_s if wall_s > 0 else None, self.scheduler)
 
 
 Clock = LockstepClock | RealtimeClock

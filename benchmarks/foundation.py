@@ -206,13 +206,15 @@ def realtime_figures(seconds: float) -> None:
         bench.clock = RealtimeClock(bench.network, CYCLE_PERIOD_S, bench.drives)
         for _ in range(round(seconds / CYCLE_PERIOD_S)):
             bench.cycle()
+        bench.clock.close()
         stats = bench.clock.stats()
     finally:
         bench.close()
     print(f"\nreal time, {len(NODE_IDS)} drives at {1 / CYCLE_PERIOD_S:.0f} Hz for {seconds:g} s: "
           f"{stats.count} cycles, SYNC period jitter p50 {stats.jitter_p50_us:.1f} us, "
           f"p99 {stats.jitter_p99_us:.1f} us, max {stats.jitter_max_us:.1f} us, "
-          f"{stats.overruns} overruns, {stats.late_frames} late frames")
+          f"{stats.overruns} overruns, {stats.late_frames} late frames, "
+          f"scheduler {stats.scheduler}")
 
 
 def main(argv: list[str] | None = None) -> int:
