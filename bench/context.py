@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from bench.clock import Clock
@@ -21,7 +22,8 @@ class BenchContext:
 
     def __init__(self, *, procedure: Procedure, params: Any, nodes: Mapping[str, Any],
                  drives: Mapping[str, Any], clock: Clock, recorder: SignalRecorder,
-                 record: RunRecord, progress_bar: ProgressBar, operator: Operator) -> None:
+                 record: RunRecord, progress_bar: ProgressBar, operator: Operator,
+                 folder: Path) -> None:
         self.params = params
         self.nodes = nodes
         self.drives = drives
@@ -31,6 +33,7 @@ class BenchContext:
         self._record = record
         self._progress_bar = progress_bar
         self._operator = operator
+        self._folder = folder
         self._drive_list = tuple(drives.values())
 
     @property
@@ -71,6 +74,12 @@ class BenchContext:
         log.info("measurement %s = %s (%s)", name, f"{result.value:.6g} {result.unit}".strip(),
                  "pass" if result.passed else "FAIL")
         return result.passed
+
+    def output_path(self, filename: str) -> Path:
+        """Where the procedure writes its own data file `filename` in the run folder."""
+        if Path(filename).name != filename:
+            raise ValueError(f"{filename!r} is not a plain file name")
+        return self._folder / filename
 
     def fit(self, name: str, result: object) -> None:
         """Store a fit result (dataclass or mapping with values and uncertainties)."""

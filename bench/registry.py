@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -23,6 +23,8 @@ from bench.sim.plant import Plant
 
 BENCHES: dict[str, str] = {
     "single-drive": "bench.single_drive:BENCH",
+    "vsa-hd": "bench.vsa_hd:BENCH",
+    "cable-robot": "bench.cable_robot:BENCH",
 }
 """Bench name -> "module:attribute" of its BenchDefinition."""
 
@@ -43,16 +45,21 @@ class SimulatedBench(Protocol):
 
 SimFactory = Callable[[can.BusABC, RunConfig, bool], SimulatedBench]
 """Builds a bench's virtual devices and plant on a bus: (bus, config, realtime) -> bench."""
+SimSources = Callable[[SimulatedBench], Mapping[str, object]]
+"""Non-CAN sources an in-process simulated bench serves from its plant, by node name (e.g. a
+motion-capture tracker); the runtime adds them to the procedure's nodes."""
 
 
 @dataclass(frozen=True)
 class BenchDefinition:
-    """A bench: name, one-line description, [plant] model and the simulation factory."""
+    """A bench: name, one-line description, [plant] model, the simulation factory and the
+    non-CAN sources of its simulation (none by default)."""
 
     name: str
     description: str
     plant_model: type[BaseModel]
     build_sim: SimFactory
+    sim_sources: SimSources | None = None
 
     @property
     def default_config(self) -> Path:

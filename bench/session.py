@@ -49,7 +49,7 @@ from bench.sim.plant import PlantLimitError
 from bench.trace import TraceWriter
 from drivers.errors import CanopenError
 from drivers.network import MasterNetwork
-from procedures.base import Procedure
+from procedures.base import Procedure, ProcedureAbortError
 from procedures.registry import UnknownProcedureError, get_procedure
 from protocols.busload import BusOverload
 
@@ -57,7 +57,8 @@ log = logging.getLogger(__name__)
 
 BAD_INPUT = (ConfigError, BusSpecError, UnknownProcedureError)
 """Errors of the user's input: exit code 2, no run folder."""
-ABORTS = (CanopenError, BusOpenError, PlantLimitError, OperatorError, BusOverload)
+ABORTS = (CanopenError, BusOpenError, PlantLimitError, OperatorError, BusOverload,
+          ProcedureAbortError)
 """Errors that abort a run: exit code 3, the folder says ABORTED with the reason."""
 
 
@@ -176,6 +177,7 @@ class _Run:
         self.definition = definition
         self.config = config
         self.record = record
+        self.folder = folder
         self.trace = TraceWriter(folder.trace)
         self.recorder = SignalRecorder(folder.signals, folder.recording, folder.run_id,
                                        on_flush=self.trace.flush)
@@ -218,10 +220,14 @@ class _Run:
         operator = (TerminalOperator(stdin, stderr) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
         progress_bar = ProgressBar(stderr, self.procedure.name)
+        sources = self.definition.sim_sources
+        served = {} if self.sim is None or sources is None else sources(self.sim)
         ctx = BenchContext(procedure=self.procedure, params=config.procedure,
-                           nodes=nodes.drivers, drives=nodes.drives, clock=self.clock,
+                           nodes={**served, **nodes.drivers}, drives=nodes.drives,
+                           clock=self.clock,
                            recorder=self.recorder, record=self.record,
-                           progress_bar=progress_bar, operator=operator)
+                           progress_bar=progress_bar, operator=operator,
+                           folder=self.folder.path)
         try:
             self.procedure.run(ctx)
         except BaseException:
@@ -249,6 +255,7 @@ class _Run:
         record = self.record
         record.frames = self.trace.frames
         if self.clock is not None:
+            self.clock.close()
             record.cycle_stats = self.clock.stats()
         if self.sim is not None:
             record.sim_truth = self.sim.plant.truth()

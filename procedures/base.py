@@ -11,11 +11,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
 from procedures.reporting import ReportSection
+
+
+class ProcedureAbortError(RuntimeError):
+    """A procedure cannot go on safely (a node it needs is missing, a cable went slack, the
+    tracker lost the marker): the run ends ABORTED with this one-line reason."""
 
 
 class ProcedureParameters(BaseModel):
@@ -82,6 +88,10 @@ class RunContext(Protocol):
 
     def fit(self, name: str, result: object) -> None:
         """Store a fit result (a dataclass or mapping with value and uncertainty)."""
+        ...
+
+    def output_path(self, filename: str) -> Path:
+        """Where to write the procedure's own data file `filename` (in the run folder)."""
         ...
 
 

@@ -3,9 +3,17 @@
 from __future__ import annotations
 
 from procedures.base import Procedure
+from procedures.circle_tracking import CircleTracking
 from procedures.drive_check import DriveCheck
+from procedures.spring_calibration import SpringCalibration
+from procedures.stiffness_modulation import StiffnessModulation
+from procedures.stiffness_settling import StiffnessSettling
+from procedures.torque_deformation import TorqueDeformation
+from procedures.vsa_datasheet import VsaDatasheet
 
-PROCEDURES: dict[str, type[Procedure]] = {cls.name: cls for cls in (DriveCheck,)}
+PROCEDURES: dict[str, type[Procedure]] = {cls.name: cls for cls in (
+    DriveCheck, SpringCalibration, StiffnessModulation, CircleTracking,
+    TorqueDeformation, StiffnessSettling, VsaDatasheet)}
 
 
 class UnknownProcedureError(LookupError):

@@ -136,6 +136,14 @@ class LinkLoad:
             moment += self.test_mass_kg * self.mass_arm_m
         return moment * self.gravity_m_s2
 
+    def inertia_kg_m2(self, hub_inertia_kg_m2: float, mass_hung: bool = True) -> float:
+        """Link inertia (kg m^2): hub, bar about its end and, when hung, the test mass as a
+        point at its arm."""
+        inertia = hub_inertia_kg_m2 + self.bar_mass_kg * self.bar_length_m**2 / 3.0
+        if mass_hung:
+            inertia += self.test_mass_kg * self.mass_arm_m**2
+        return inertia
+
 
 def gravity_torque(load: LinkLoad, link_rad: ArrayLike, mass_hung: bool = True) -> Array:
     """Load torque of gravity on the link (N m) at the link angle (rad, 0 = hanging down)."""

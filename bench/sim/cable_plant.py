@@ -9,7 +9,10 @@ from the end-effector, t: rail direction), which is minus the gradient of the sp
 Sensors (`read_sensor`): "cable_force_n" (the in-line sensor, when mounted), "ee_x_m" and
 "ee_y_m" (for the simulated tracker only), "slack_cable_count".
 Operator actions: "clamp_end_effector", "release_end_effector", "mount_force_sensor:<cable 1-3>",
-"unmount_force_sensor".
+"unmount_force_sensor", "apply_force:<fx_n>,<fy_n>" (a known force on the end-effector, as a
+weight hung over a pulley; it stays until the next apply_force or "remove_force") and
+"remove_force". At every apply_force of a non-zero force on a new slider configuration the
+true stiffness there is noted for `truth()["stiffness_checks"]`.
 Limits (PlantLimitError, raised once when the limit is crossed, after the step is complete):
 a spring extended beyond its maximum, a carriage driven into a hard stop above the force limit.
 """
@@ -66,6 +69,8 @@ class CablePlant:
         self._rails = model.rail_directions(self.robot).tolist()
         self._max_tension_n = [k * self.robot.max_spring_extension_m
                                for k in self.robot.spring_rate_n_per_m]
+        self._applied_n = (0.0, 0.0)
+        self._stiffness_checks: list[dict[str, object]] = []
         self._over_extended = [False] * 3
         self._crashed = [False] * 6
         self._listeners: list[Callable[[], None]] = []
@@ -95,6 +100,8 @@ class CablePlant:
         sliders = self._sliders
         rails = self._rails
         fx, fy = self._disturbance.step(dt_s)
+        fx += self._applied_n[0]
+        fy += self._applied_n[1]
         for i in range(3):
             f = tensions[i]
             fx += ux[i] * f
@@ -133,6 +140,11 @@ class CablePlant:
         if name == "unmount_force_sensor" and not argument:
             self._force_sensor.cable = None
             return "force sensor removed"
+        if name == "apply_force" and argument:
+            return self._apply_force(action, argument)
+        if name == "remove_force" and not argument:
+            self._applied_n = (0.0, 0.0)
+            return "applied force removed"
         raise ValueError(f"cable plant: unknown operator action {action!r}")
 
     def truth(self) -> dict[str, object]:
@@ -143,6 +155,10 @@ class CablePlant:
         return {
             "spring_rate_n_per_mm": [k * 1e-3 for k in r.spring_rate_n_per_m],
             "rest_length_mm": [length * 1e3 for length in r.rest_length_m],
+            **{f"spring_rate_{i}": k * 1e-3
+               for i, k in enumerate(r.spring_rate_n_per_m, start=1)},
+            **{f"rest_length_{i}": length * 1e3
+               for i, length in enumerate(r.rest_length_m, start=1)},
             "side_distance_mm": r.side_distance_m * 1e3,
             "vertex_offsets_mm": (np.asarray(r.vertex_offsets_m) * 1e3).tolist(),
             "vertices_mm": (model.vertices(r) * 1e3).tolist(),
@@ -155,6 +171,7 @@ class CablePlant:
             "tensions_n": self._tensions_now(),
             "stiffness_matrix_n_per_mm": (stiffness * 1e-3).tolist(),
             "mechanical_energy_j": self.mechanical_energy_j(),
+            "stiffness_checks": list(self._stiffness_checks),
         }
 
     # --- truth helpers and fixtures -------------------------------------------------------
@@ -167,6 +184,27 @@ class CablePlant:
         l1, l2 = split_sliders(slider_positions_m)
         x = model.forward_kinetostatics(self.robot, l1, l2, (self._ee.x_m, self._ee.y_m))
         return model.stiffness_matrix(self.robot, l1, l2, x)
+
+    def _apply_force(self, action: str, argument: str) -> str:
+        """Hang the force "fx,fy" (N) on the end-effector; note the true K on new sliders."""
+        try:
+            fx, fy = (float(part) for part in argument.split(","))
+        except ValueError:
+            raise ValueError(f"cable plant: {action!r}: expected apply_force:<fx_n>,<fy_n>") \
+                from None
+        self._applied_n = (fx, fy)
+        sliders_m = [s.position_m for s in self._sliders]
+        last = self._stiffness_checks[-1]["slider_positions_mm"] if self._stiffness_checks \
+            else None
+        if (fx, fy) != (0.0, 0.0) and (last is None or max(
+                abs(a * 1e3 - b) for a, b in zip(sliders_m, last.values(), strict=True)) > 0.01):
+            k = self.true_stiffness_n_per_m(sliders_m)
+            self._stiffness_checks.append({
+                "slider_positions_mm": {a: p * 1e3 for a, p in zip(AXES, sliders_m,
+                                                                   strict=True)},
+                "stiffness_matrix_n_per_mm": (k * 1e-3).tolist(),
+                "eigenvalues_n_per_mm": (np.linalg.eigvalsh(k) * 1e-3).tolist()})
+        return f"force ({fx:g}, {fy:g}) N applied to the end-effector"
 
     def mechanical_energy_j(self) -> float:
         """Kinetic energy of carriages and end-effector plus energy in springs and stops (J)."""

@@ -15,6 +15,7 @@ serialises it at once), bound methods are cached, and the SYNC path allocates no
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -27,6 +28,7 @@ from bench.sim.plant import Plant, PlantLimitError
 from protocols import cobid, nmt
 
 Route = tuple[Callable[[bytes], None], Callable[[int], None]]
+log = logging.getLogger(__name__)
 _SERVE_POLL_S = 0.05  # how often serve() looks at its stop event
 _REALTIME_TICK_S = 0.001  # heartbeat resolution in real time
 
@@ -174,6 +176,7 @@ class SimBench:
                     torques[drive.axis] = drive.torque_nm(h_s)
                 step(h_s, torques)
         except PlantLimitError as error:
+            log.warning("plant limit at %.4f s: %s", self.time_s, error)
             for drive in drives:
                 if error.axis is None or drive.axis == error.axis:
                     drive.raise_fault(error.emcy_code)

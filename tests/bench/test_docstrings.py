@@ -11,7 +11,11 @@ MODULES = ["bench.busspec", "bench.cli", "bench.clock", "bench.config", "bench.c
            "bench.record", "bench.recorder", "bench.registry", "bench.runfolder",
            "bench.session", "bench.single_drive", "bench.tomlwrite", "bench.trace",
            "procedures.base", "procedures.drive_check", "procedures.fits",
-           "procedures.registry"]
+           "procedures.registry", "bench.cable_robot", "procedures.spring_calibration",
+           "procedures.stiffness_modulation", "procedures.circle_tracking",
+           *(f"procedures.cable.{name}" for name in (
+               "rig", "guard", "monitor", "calibration", "parameters", "spring_fit",
+               "perturbation", "tracking", "figures"))]
 
 
 def public_members(module: object) -> list[tuple[str, object]]:

@@ -1,0 +1,80 @@
+"""The spring calibration file and the planner parameters it gives.
+
+spring-calibration writes `calibration.json` into its run folder:
+
+    {"format": "stiffbench-cable-springs/1",
+     "spring_rate_n_per_mm": [k1, k2, k3], "spring_rate_ci95_n_per_mm": [[lo, hi], ...],
+     "rest_length_mm": [l01, l02, l03], "rest_length_ci95_mm": [[lo, hi], ...]}
+
+Given as `calibration_file` to stiffness-modulation or circle-tracking, it replaces the
+nominal spring rates and rest lengths of the planner's `CableRobotParams` (geometry and
+limits stay nominal); the planner, the command guard and the monitors then all use it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from bench.models.cable_robot import CableRobotParams
+from procedures.base import ProcedureAbortError
+
+FORMAT = "stiffbench-cable-springs/1"
+FILENAME = "calibration.json"
+
+Triple = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class CalibratedSprings:
+    """Calibrated springs: rates (N/mm) and rest lengths (mm) with 95 % intervals."""
+
+    spring_rate_n_per_mm: Triple
+    spring_rate_ci95_n_per_mm: tuple[tuple[float, float], ...]
+    rest_length_mm: Triple
+    rest_length_ci95_mm: tuple[tuple[float, float], ...]
+
+    def apply(self, params: CableRobotParams) -> CableRobotParams:
+        """`params` with these spring rates and rest lengths (SI)."""
+        return replace(params,
+                       spring_rate_n_per_m=tuple(k * 1e3 for k in self.spring_rate_n_per_mm),
+                       rest_length_m=tuple(length * 1e-3 for length in self.rest_length_mm))
+
+    def write(self, path: Path) -> None:
+        """Write the calibration file (JSON)."""
+        document = {"format": FORMAT,
+                    "spring_rate_n_per_mm": list(self.spring_rate_n_per_mm),
+                    "spring_rate_ci95_n_per_mm": [list(ci) for ci in
+                                                  self.spring_rate_ci95_n_per_mm],
+                    "rest_length_mm": list(self.rest_length_mm),
+                    "rest_length_ci95_mm": [list(ci) for ci in self.rest_length_ci95_mm]}
+        path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+
+    @classmethod
+    def read(cls, path: Path) -> CalibratedSprings:
+        """Read a calibration file; ProcedureAbortError naming the file when it is unusable."""
+        try:
+            document = json.loads(path.read_text(encoding="utf-8"))
+            if document.get("format") != FORMAT:
+                raise ValueError(f"format is not {FORMAT!r}")
+            calibration = cls(
+                tuple(float(k) for k in document["spring_rate_n_per_mm"]),
+                tuple(tuple(map(float, ci)) for ci in document["spring_rate_ci95_n_per_mm"]),
+                tuple(float(length) for length in document["rest_length_mm"]),
+                tuple(tuple(map(float, ci)) for ci in document["rest_length_ci95_mm"]))
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise ProcedureAbortError(f"calibration file '{path}': {error}") from None
+        if len(calibration.spring_rate_n_per_mm) != 3 or len(calibration.rest_length_mm) != 3 \
+                or min(calibration.spring_rate_n_per_mm) <= 0:
+            raise ProcedureAbortError(f"calibration file '{path}': needs three positive spring "
+                                 "rates and three rest lengths")
+        return calibration
+
+
+def planner_params(calibration_file: Path | None) -> CableRobotParams:
+    """The planner's robot: nominal, with the calibrated springs when a file is given."""
+    nominal = CableRobotParams()
+    if calibration_file is None:
+        return nominal
+    return CalibratedSprings.read(calibration_file).apply(nominal)

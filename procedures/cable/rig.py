@@ -1,0 +1,226 @@
+"""The cable robot as a procedure drives it: six slider axes, force sensor, tracker.
+
+Sliders are addressed in the planner's order (l11, l21, l31, l12, l22, l32; side i's cable
+anchor i1 and pulley i2) and in metres; the rig converts to the drivers' mm. Every command
+of the six goes through the ExtensionGuard before any driver gets it, every cycle through the
+CableMonitor, and every cycle is recorded (signals in SI, one column per quantity).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bench.models.cable_robot import CableRobotParams
+from drivers.slider import SliderAxis
+from drivers.tracker import Tracker
+from procedures.base import ProcedureAbortError, RunContext
+from procedures.cable.guard import ExtensionGuard
+from procedures.cable.monitor import CableMonitor
+from protocols.cia402 import Mode
+
+Array = NDArray[np.float64]
+
+SLIDER_NODES = ("slider11", "slider21", "slider31", "slider12", "slider22", "slider32")
+"""Node names of the sliders in planner order: l1 of sides 1-3, then l2 of sides 1-3."""
+FORCE_SENSOR_NODE = "force_sensor"
+TRACKER_NODE = "tracker"
+SPEED_RESERVE = 0.95
+"""Moves stay below this fraction of the slider speed limit, so rounding never trips it."""
+
+
+@dataclass(frozen=True)
+class RigSettings:
+    """Safety settings of a rig: guard margin (m) from slack and maximum extension, the
+    measured extension (m) at or below which a cable counts as slack (see
+    CablePlanningParameters.slack_extension_mm), the longest tracker gap (s)."""
+
+    guard_margin_m: float = 0.001
+    slack_extension_m: float = -0.005
+    tracker_max_gap_s: float = 0.1
+
+
+@dataclass(frozen=True)
+class Window:
+    """Averages over a hold: sliders (6,) (m), force (N), tracked pose (2,) (m), frames."""
+
+    sliders_m: Array
+    force_n: float
+    pose_m: Array
+    frames: int
+
+
+@dataclass(frozen=True)
+class FollowRecord:
+    """A followed plan: tracker frames (capture time s, position m) and the commanded pose
+    (m) at each frame's capture time."""
+
+    frame_times_s: Array      # (m,)
+    tracked_m: Array          # (m, 2)
+    commanded_m: Array        # (m, 2)
+
+
+def require_node(ctx: RunContext, name: str, what: str) -> Any:
+    """The driver of node `name`; ProcedureAbortError naming `what` when the bench has none."""
+    node = ctx.nodes.get(name)
+    if node is None:
+        served = " (a simulated tracker is served in-process only)" if name == TRACKER_NODE \
+            else ""
+        raise ProcedureAbortError(f"no {what}: this procedure needs node '{name}', which the "
+                                  f"bench does not provide{served}")
+    return node
+
+
+class CableRig:
+    """Guarded, monitored, recorded access to the cable robot's nodes for one run."""
+
+    def __init__(self, ctx: RunContext, params: CableRobotParams, settings: RigSettings, *,
+                 use_tracker: bool, extra_signals: Iterable[str] = ()) -> None:
+        self.ctx = ctx
+        self.sliders: tuple[SliderAxis, ...] = tuple(
+            require_node(ctx, name, "slider axis") for name in SLIDER_NODES)
+        self.tracker: Tracker | None = (require_node(ctx, TRACKER_NODE, "motion-capture tracker")
+                                        if use_tracker else None)
+        self.force_sensor = ctx.nodes.get(FORCE_SENSOR_NODE)
+        low = max(s.slider_limits.travel_mm[0] for s in self.sliders) * 1e-3
+        high = min(s.slider_limits.travel_mm[1] for s in self.sliders) * 1e-3
+        speed_m_s = min(s.slider_limits.speed_mm_s for s in self.sliders) * 1e-3
+        self.max_speed_m_s = speed_m_s
+        self.guard = ExtensionGuard(params, (low, high), speed_m_s * ctx.cycle_period_s,
+                                    settings.guard_margin_m, self.positions_m())
+        self.monitor = CableMonitor(params, settings.tracker_max_gap_s,
+                                    settings.slack_extension_m)
+        self.target_m = self.positions_m()
+        self.pose_m: Array | None = None
+        """Last valid tracked end-effector position (m), None before the first one."""
+        self.signals: dict[str, float] = dict.fromkeys(self._signal_names(extra_signals),
+                                                       math.nan)
+        self._frames: list[tuple[float, float, float]] = []
+        self._collect = False
+
+    @staticmethod
+    def _signal_names(extra: Iterable[str]) -> list[str]:
+        return [*(f"{n}_target_m" for n in SLIDER_NODES), *(f"{n}_position_m" for n in
+                                                             SLIDER_NODES),
+                "tracker_x_m", "tracker_y_m", "tracker_valid", "extension_1_m",
+                "extension_2_m", "extension_3_m", "cable_force_n", "commanded_x_m",
+                "commanded_y_m", *extra]
+
+    # --- state --------------------------------------------------------------------------
+    def positions_m(self) -> Array:
+        """Measured slider positions (6,) (m), planner order."""
+        return np.array([s.position_mm for s in self.sliders]) * 1e-3
+
+    def ee_pose_m(self) -> Array | None:
+        """The end-effector pose (m): the clamp pose when clamped, else the last tracked."""
+        return self.guard.clamp_m if self.guard.clamp_m is not None else self.pose_m
+
+    def force_n(self) -> float:
+        """The in-line force sensor's reading (N); NaN without a sensor."""
+        return math.nan if self.force_sensor is None else float(self.force_sensor.force_n)
+
+    # --- commands -----------------------------------------------------------------------
+    def enable(self) -> None:
+        """Every slider to CSP and OPERATION ENABLED, holding where it is."""
+        self.ctx.cycle()
+        for slider in self.sliders:
+            slider.set_mode(Mode.CSP)
+            slider.enable()
+        self.cycle()
+        self.target_m = self.positions_m()
+        self.guard.last_m = self.target_m.copy()
+
+    def command(self, sliders_m: ArrayLike) -> None:
+        """Six slider set-points (m), guarded, for the next cycle."""
+        s = np.asarray(sliders_m, dtype=float)
+        if np.array_equal(s, self.target_m):
+            return
+        self.guard.check(s)
+        for slider, value in zip(self.sliders, s, strict=True):
+            slider.set_target_mm(float(value) * 1e3)
+        self.target_m = s.copy()
+
+    def cycle(self) -> None:
+        """One bus cycle, then the monitors and one recorded row."""
+        self.ctx.cycle()
+        signals = self.signals
+        if self.tracker is not None:
+            sample = self.tracker.poll()
+            self.monitor.tracker_frame(sample)
+            if sample.valid:
+                self.pose_m = np.array([sample.x_m, sample.y_m])
+                if self._collect and (not self._frames or self._frames[-1][0] != sample.time_s):
+                    self._frames.append((sample.time_s, sample.x_m, sample.y_m))
+            signals.update(tracker_x_m=sample.x_m, tracker_y_m=sample.y_m,
+                           tracker_valid=float(sample.valid))
+        positions = self.positions_m()
+        pose = self.ee_pose_m()
+        if pose is not None:
+            extensions = self.monitor.extensions_m(positions, pose)
+            signals.update(extension_1_m=extensions[0], extension_2_m=extensions[1],
+                           extension_3_m=extensions[2])
+        for k, name in enumerate(SLIDER_NODES):
+            signals[f"{name}_target_m"] = self.target_m[k]
+            signals[f"{name}_position_m"] = positions[k]
+        signals["cable_force_n"] = self.force_n()
+        self.ctx.record(**signals)
+
+    # --- motions ------------------------------------------------------------------------
+    def move_to(self, sliders_m: ArrayLike, speed_m_s: float) -> None:
+        """All six sliders together to `sliders_m` (m) on a cosine profile peaking at
+        `speed_m_s` (m/s), at most 95 % of the speed limit, for the slider that moves
+        furthest."""
+        start, goal = self.target_m.copy(), np.asarray(sliders_m, dtype=float)
+        distance = float(np.max(np.abs(goal - start)))
+        speed = min(speed_m_s, SPEED_RESERVE * self.max_speed_m_s)
+        cycles = max(1, math.ceil(0.5 * math.pi * distance / (speed * self.ctx.cycle_period_s)))
+        for k in range(1, cycles + 1):
+            blend = 0.5 * (1.0 - math.cos(math.pi * k / cycles))
+            self.command(start + blend * (goal - start))
+            self.cycle()
+
+    def hold(self, seconds: float) -> Window:
+        """Hold the set-points for `seconds` (s); the averages over that time."""
+        cycles = max(1, round(seconds / self.ctx.cycle_period_s))
+        sliders, forces = np.zeros(6), 0.0
+        self._frames, self._collect = [], True
+        for _ in range(cycles):
+            self.cycle()
+            sliders += self.positions_m()
+            forces += self.force_n()
+        self._collect = False
+        frames = np.array(self._frames).reshape(-1, 3)
+        pose = frames[:, 1:].mean(axis=0) if len(frames) else np.full(2, math.nan)
+        return Window(sliders / cycles, forces / cycles, pose, len(frames))
+
+    def follow(self, times_s: ArrayLike, sliders_m: ArrayLike, poses_m: ArrayLike,
+               on_progress: Callable[[float], None] | None = None) -> FollowRecord:
+        """Follow a plan: sliders (n, 6) (m) at times (n,) (s from now), linearly interpolated
+        every cycle; the tracker frames with the plan's pose (n, 2) (m) at their times."""
+        t, s, poses = (np.asarray(a, dtype=float) for a in (times_s, sliders_m, poses_m))
+        period = self.ctx.cycle_period_s
+        cycles = round((t[-1] - t[0]) / period)
+        start_s = self.ctx.time_s
+        self._frames, self._collect = [], True
+        for k in range(1, cycles + 1):
+            now = t[0] + k * period
+            self.command([np.interp(now, t, s[:, j]) for j in range(6)])
+            self.signals.update(commanded_x_m=float(np.interp(now, t, poses[:, 0])),
+                                commanded_y_m=float(np.interp(now, t, poses[:, 1])))
+            self.cycle()
+            if on_progress is not None and k % 50 == 0:
+                on_progress(k / cycles)
+        self._collect = False
+        self.signals.update(commanded_x_m=math.nan, commanded_y_m=math.nan)
+        frames = np.array(self._frames).reshape(-1, 3)
+        plan_times = frames[:, 0] - start_s + t[0]
+        inside = (plan_times >= t[0]) & (plan_times <= t[-1])
+        frames, plan_times = frames[inside], plan_times[inside]
+        commanded = np.column_stack([np.interp(plan_times, t, poses[:, 0]),
+                                     np.interp(plan_times, t, poses[:, 1])])
+        return FollowRecord(frames[:, 0], frames[:, 1:], commanded)

@@ -1,0 +1,77 @@
+"""torque-deformation: torque-deflection and stiffness-vs-torque curves of the VSA-HD per
+stiffness preset, the spring-model fit and the preset repeatability (paper Fig. 11-13).
+
+Schedule and analysis: procedures.vsa.deformation. The stiffness at zero load of the rated
+preset and of preset 0 are the datasheet's sigma_max_unloaded and sigma_min_unloaded.
+Repeatability limits are the paper's (Sec. V-B: max below 1 %, mean 0.05 %).
+"""
+
+from __future__ import annotations
+
+from procedures.base import Measurement, Procedure, RunContext
+from procedures.reporting import ReportSection
+from procedures.vsa.deformation import DeformationResult, SweepSchedule, analyse, run_schedule
+from procedures.vsa.report_deformation import deformation_sections
+from procedures.vsa.setup import ActuatorParameters, start_actuator
+
+DEFORMATION_MEASUREMENTS = (
+    Measurement("sigma_max_unloaded", "N m/rad",
+                description="stiffness at zero load, rated preset (fitted spring model)"),
+    Measurement("sigma_min_unloaded", "N m/rad",
+                description="stiffness at zero load, preset 0 (fitted spring model)"),
+    Measurement("preset_max_relative_error", "", high=0.01,
+                description="largest |q2 - preset| / rated preset during the sweeps"),
+    Measurement("preset_mean_relative_error", "", high=0.0005,
+                description="mean |q2 - preset| / rated preset during the sweeps"),
+    Measurement("spring_fit_rms_nm", "N m", high=0.05,
+                description="residual RMS of the spring-model fit (filtered link balance)"),
+)
+"""The measurements of the torque-deformation test (also taken by vsa-datasheet)."""
+
+
+class TorqueDeformationParameters(ActuatorParameters, SweepSchedule):
+    """The actuator and test load (ActuatorParameters) and the schedule (SweepSchedule)."""
+
+
+def measure_deformation(ctx: RunContext, result: DeformationResult) -> None:
+    """Take the torque-deformation measurements and store the spring fit."""
+    ctx.measure("sigma_max_unloaded", result.at(result.preset_max_rad).unloaded_nm_per_rad)
+    ctx.measure("sigma_min_unloaded", result.at(0.0).unloaded_nm_per_rad)
+    ctx.measure("preset_max_relative_error", result.repeatability.max_relative_error)
+    ctx.measure("preset_mean_relative_error", result.repeatability.mean_relative_error)
+    ctx.measure("spring_fit_rms_nm", result.fit.residual_rms_nm)
+    ctx.fit("spring_model", result.fit)
+    ctx.fit("preset_repeatability", result.repeatability)
+    ctx.fit("unloaded_stiffness", {
+        f"{p.preset_rad:.6g}": {"fitted_nm_per_rad": p.unloaded_nm_per_rad,
+                                "fitted_ci95_nm_per_rad": p.unloaded_ci95_nm_per_rad,
+                                "local_fit": p.local} for p in result.presets})
+
+
+class TorqueDeformation(Procedure):
+    """Quasi-static torque cycles of the loaded link per preset; curves, fit, repeatability."""
+
+    name = "torque-deformation"
+    description = "torque-deflection and stiffness curves per preset, spring-model fit"
+    default_bench = "vsa-hd"
+    parameters = TorqueDeformationParameters
+    measurements = DEFORMATION_MEASUREMENTS
+
+    def __init__(self) -> None:
+        self.result: DeformationResult | None = None
+
+    def run(self, ctx: RunContext) -> None:
+        """Schedule, park, analysis (see the module docstring)."""
+        p: TorqueDeformationParameters = ctx.params
+        actuator = start_actuator(ctx, p)
+        sweeps = run_schedule(ctx, actuator, p, p, progress=(0.0, 0.9))
+        actuator.park(p.preset_pace_rad_s, p.preset_move_min_s)
+        actuator.disable()
+        ctx.progress(0.95, "analysis")
+        self.result = analyse(sweeps, p, p, ctx.cycle_period_s)
+        measure_deformation(ctx, self.result)
+        ctx.progress(1.0, "done")
+
+    def report_sections(self) -> tuple[ReportSection, ...]:
+        """Torque-deflection family, stiffness vs load, the spring fit."""
+        return () if self.result is None else deformation_sections(self.result)

@@ -1,0 +1,1 @@
+"""VSA-HD procedures' shared parts: position loop, actuator operations, analysis, figures."""

@@ -1,0 +1,193 @@
+"""Torque-deformation test of the VSA-HD (paper Sec. V-B, Fig. 11-13): schedule and analysis.
+
+Schedule: with the test mass hung, the preset list (fractions of the rated preset) is visited
+`approaches` times, ascending and descending in turn, so every preset is approached from both
+sides; at each visit motor 2 moves to the preset (motor 1 compensating, link held at 0),
+settles, and motor 1 runs one quasi-static torque cycle (procedures.vsa.paths.sweep_plan).
+
+Analysis: every sweep is filtered (procedures.vsa.dynamics); the deflection is the link angle
+from the output encoder minus the nominal model's exact unloaded link angle at the measured
+motor angles, the torque the known load's (gravity less inertia, filtered). Over all presets
+the spring model is fitted (procedures.vsa.spring_fit). Per preset, the stiffness at zero
+load and the stiffness-vs-torque curve are the fitted model's (with 95 % intervals by the
+delta method): the model is evaluated on the raw samples inside the filter, so the fit is
+unbiased however steeply the stiffness changes, whereas a local fit of the filtered torque
+against the filtered deflection (procedures.vsa.stiffness, shown beside it as the model-free
+cross-check) is smeared where the stiffness changes within a filter width along the motion
+(the sinh element near zero load). Preset repeatability: the largest and the mean
+|q2 - preset| over every sample of every sweep, relative to the rated preset.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from bench.models import vsa
+from procedures.base import ProcedureParameters, RunContext
+from procedures.vsa.actuator import Phase, VsaActuator
+from procedures.vsa.dynamics import FilteredSweep, filter_sweep
+from procedures.vsa.paths import sweep_plan
+from procedures.vsa.setup import ActuatorParameters
+from procedures.vsa.spring_fit import SpringFit, fit_sweeps
+from procedures.vsa.stiffness import LocalStiffness, local_stiffness, stiffness_curve
+
+CURVE_POINTS = 41
+"""Torques at which each preset's stiffness curve is evaluated."""
+
+
+class SweepSchedule(ProcedureParameters):
+    """Torque-deformation schedule (torques of the load on the link, N m; paces rad/s)."""
+
+    preset_fractions: tuple[float, ...] = (0.0, 0.8, 0.95, 1.0)
+    """Presets as fractions of the rated preset; must include 0 and 1 (the datasheet's)."""
+    approaches: int = Field(2, ge=1, le=10)
+    torque_amplitude_nm: float = Field(4.0, gt=0.0, le=9.5)
+    motor_pace_rad_s: float = Field(3.0, gt=0.0, le=3.0)
+    """Mean speed of motor 1's link-equivalent angle th1 / (N + 1) in a sweep."""
+    link_pace_rad_s: float = Field(0.7, gt=0.0, le=3.0)
+    """Mean link speed in a sweep."""
+    preset_pace_rad_s: float = Field(150.0, gt=0.0, le=300.0)
+    """Mean speed of th2 in a preset move (at least `preset_move_min_s`)."""
+    preset_move_min_s: float = Field(0.2, gt=0.0, le=10.0)
+    settle_s: float = Field(0.3, ge=0.0, le=10.0)
+    zero_window_nm: float = Field(0.5, gt=0.0, le=5.0)
+    """Torque window of the model-free local fit at zero load (cross-check)."""
+    curve_window_nm: float = Field(0.4, gt=0.0, le=5.0)
+    """Torque window of the model-free local fits along each stiffness curve."""
+
+    @field_validator("preset_fractions")
+    @classmethod
+    def _includes_ends(cls, fractions: tuple[float, ...]) -> tuple[float, ...]:
+        if 0.0 not in fractions or 1.0 not in fractions:
+            raise ValueError("must include 0.0 and 1.0")
+        if any(not 0.0 <= f <= 1.0 for f in fractions) or len(set(fractions)) < len(fractions):
+            raise ValueError("fractions in [0, 1], each once")
+        return fractions
+
+    def visits(self, preset_max_rad: float) -> list[float]:
+        """Presets (rad) in the order they are visited."""
+        ordered = sorted(self.preset_fractions)
+        visits: list[float] = []
+        for n in range(self.approaches):
+            visits += [f * preset_max_rad for f in (ordered if n % 2 == 0 else ordered[::-1])]
+        return visits
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One recorded torque cycle: preset (rad), visit number and its trace
+    (procedures.vsa.actuator.TRACE_COLUMNS)."""
+
+    preset_rad: float
+    visit: int
+    trace: np.ndarray
+
+
+def run_sweep(actuator: VsaActuator, params: ActuatorParameters, preset_rad: float,
+              amplitude_nm: float, motor_pace_rad_s: float, link_pace_rad_s: float
+              ) -> np.ndarray:
+    """One torque cycle at the preset (rad) the actuator holds; returns its trace."""
+    plan = sweep_plan(actuator.model, params.link_load().load, preset_rad, amplitude_nm,
+                      motor_pace_rad_s, link_pace_rad_s, actuator.ctx.cycle_period_s)
+    with actuator.capture() as trace:
+        actuator.follow(plan, Phase.SWEEP)
+    return np.array(trace)
+
+
+def run_schedule(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
+                 schedule: SweepSchedule, progress: tuple[float, float] = (0.0, 1.0)
+                 ) -> list[Sweep]:
+    """Run the schedule (module docstring); progress spans the fractions `progress`."""
+    visits = schedule.visits(actuator.model.preset_max_rad)
+    sweeps = []
+    for n, preset in enumerate(visits):
+        low, high = progress
+        ctx.progress(low + (high - low) * n / len(visits),
+                     f"torque-deformation at q2 = {preset:.4g} rad ({n + 1}/{len(visits)})")
+        actuator.move_preset(preset, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
+        actuator.wait(schedule.settle_s)
+        sweeps.append(Sweep(preset, n, run_sweep(actuator, params, preset,
+                                                 schedule.torque_amplitude_nm,
+                                                 schedule.motor_pace_rad_s,
+                                                 schedule.link_pace_rad_s)))
+    return sweeps
+
+
+@dataclass(frozen=True)
+class PresetResult:
+    """One preset's analysis (N m/rad): the fitted model's zero-load stiffness and its 95 %
+    half interval, the local fit's, both stiffness curves over `curve_torque_nm` (N m), and
+    the filtered sweeps."""
+
+    preset_rad: float
+    unloaded_nm_per_rad: float
+    unloaded_ci95_nm_per_rad: float
+    local: LocalStiffness
+    curve_torque_nm: np.ndarray
+    curve_fitted_nm_per_rad: np.ndarray
+    curve_local_nm_per_rad: np.ndarray
+    sweeps: tuple[FilteredSweep, ...]
+
+
+@dataclass(frozen=True)
+class Repeatability:
+    """Preset repeatability: max and mean |q2 - preset| / rated preset over all samples."""
+
+    max_relative_error: float
+    mean_relative_error: float
+    samples: int
+
+
+@dataclass(frozen=True)
+class DeformationResult:
+    """Everything the torque-deformation analysis gives."""
+
+    presets: tuple[PresetResult, ...]
+    fit: SpringFit
+    repeatability: Repeatability
+    nominal: vsa.VsaParams
+    """The nominal actuator the analysis used (its rated preset, its springs for the fit)."""
+
+    @property
+    def preset_max_rad(self) -> float:
+        """The rated preset (rad)."""
+        return self.nominal.preset_max_rad
+
+    def at(self, preset_rad: float) -> PresetResult:
+        """The result of the preset nearest to `preset_rad` (rad)."""
+        return min(self.presets, key=lambda p: abs(p.preset_rad - preset_rad))
+
+
+def repeatability(sweeps: Sequence[Sweep], preset_max_rad: float) -> Repeatability:
+    """|q2 - preset| relative to the rated preset over every sample of every sweep."""
+    errors = np.concatenate([np.abs(s.trace[:, 2] - s.preset_rad) for s in sweeps])
+    errors /= preset_max_rad
+    return Repeatability(float(errors.max()), float(errors.mean()), int(errors.size))
+
+
+def analyse(sweeps: Sequence[Sweep], params: ActuatorParameters, schedule: SweepSchedule,
+            cycle_period_s: float) -> DeformationResult:
+    """Filter, fit and evaluate the recorded sweeps (module docstring)."""
+    filt = params.analysis_filter(cycle_period_s)
+    nominal, load = params.nominal(), params.link_load()
+    filtered = [filter_sweep(filt, load, nominal, s.preset_rad, s.trace[:, 1], s.trace[:, 2],
+                             s.trace[:, 3]) for s in sweeps]
+    stride = max(1, round(params.filter_width_s / cycle_period_s))
+    fit = fit_sweeps(filtered, filt, nominal, params.spring_kind, stride)
+    fitted = fit.model(nominal)
+    amplitude = schedule.torque_amplitude_nm
+    torques = np.linspace(-amplitude, amplitude, CURVE_POINTS)
+    presets = []
+    for preset in sorted({s.preset_rad for s in sweeps}):
+        own = tuple(f for f in filtered if f.preset_rad == preset)
+        unloaded, ci95 = fit.propagate(nominal, lambda m, p=preset: float(vsa.stiffness_at(m, p)))
+        presets.append(PresetResult(
+            preset, unloaded, ci95, local_stiffness(own, 0.0, schedule.zero_window_nm),
+            torques, vsa.stiffness_at(fitted, preset, torques),
+            stiffness_curve(own, torques, schedule.curve_window_nm), own))
+    return DeformationResult(tuple(presets), fit, repeatability(sweeps, nominal.preset_max_rad),
+                             nominal)

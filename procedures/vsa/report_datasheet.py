@@ -1,0 +1,89 @@
+"""Report sections of the datasheet: the clamp ramp, the speed run and Table I side by side."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from bench.models import vsa
+from bench.models.vsa import DATASHEET_UNITS
+from procedures.reporting import ReportSection, ReportTable
+from procedures.vsa.limits import ClampResult, SpeedResult
+from procedures.vsa.table_i import PAPER_SYMBOLS, TABLE_I, TABLE_I_SOURCE
+
+
+def clamp_figure(clamp: ClampResult, nominal: vsa.VsaParams) -> Figure:
+    """Sensor torque against motor 1 (after the stage) on the positive ramp, with the fitted
+    spring model."""
+    figure = Figure(figsize=(7.0, 4.0))
+    axes = figure.add_subplot()
+    ramp = clamp.data.ramp
+    th1 = ramp[:, 1] - ramp[0, 1]
+    model = -vsa.load_torque(clamp.fit.model(nominal), ramp[:, 1], ramp[:, 2],
+                             clamp.fit.value("clamp_angle_rad"))
+    axes.plot(1e3 * th1, ramp[:, 4], lw=1.0, label="clamp torque sensor")
+    axes.plot(1e3 * th1, model, "k--", lw=0.8, label="fitted spring model")
+    axes.axhline(clamp.data.positive[0], color="0.5", lw=0.6, ls=":", label="plateau")
+    axes.set_xlabel("motor 1 angle th1 from the ramp's start (mrad)")
+    axes.set_ylabel("output torque (N m)")
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize=8)
+    return figure
+
+
+def speed_figure(speed: SpeedResult) -> Figure:
+    """Link speed (finite differences) against link angle on the no-load run."""
+    figure = Figure(figsize=(7.0, 3.5))
+    axes = figure.add_subplot()
+    rate = np.gradient(speed.link_rad, speed.time_s)
+    axes.plot(speed.link_rad, rate, lw=0.8, label="link speed")
+    axes.axhline(speed.fit.slope, color="k", lw=0.8, ls="--", label="omega (line fit)")
+    axes.set_xlabel("link angle (rad)")
+    axes.set_ylabel("link speed (rad/s)")
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize=8)
+    return figure
+
+
+def datasheet_table(measured: Mapping[str, float]) -> ReportTable:
+    """The measured row next to the paper's Table I, with the deviation from the paper."""
+    rows = []
+    for name, unit in DATASHEET_UNITS.items():
+        value, paper = measured.get(name), TABLE_I.get(name)
+        deviation = None if value is None or paper is None else 100.0 * (value / paper - 1.0)
+        rows.append((f"{name} ({PAPER_SYMBOLS[name]})", unit, value, paper, deviation))
+    return ReportTable(("figure", "unit", "measured", "paper Table I", "vs paper (%)"),
+                       tuple(rows), f"paper: {TABLE_I_SOURCE}")
+
+
+def clamp_fit_table(clamp: ClampResult) -> ReportTable:
+    """The spring model fitted to the clamp ramp, with 95 % intervals."""
+    fit = clamp.fit
+    return ReportTable(("parameter", "fitted", "95 % low", "95 % high", "start"),
+                       tuple(zip(fit.names, fit.values, fit.ci95_low, fit.ci95_high, fit.start,
+                                 strict=True)),
+                       f"{fit.spring_kind} spring model fitted to the positive ramp "
+                       f"({fit.samples} samples, residual RMS {fit.residual_rms_nm:.3g} N m)")
+
+
+def limit_sections(clamp: ClampResult, speed: SpeedResult, nominal: vsa.VsaParams
+                   ) -> tuple[ReportSection, ...]:
+    """Clamp ramp and speed run."""
+    return (ReportSection("Maximum torque and stiffness (output clamped)", text=(
+        f"Plateaus {clamp.data.positive[0]:.4g} N m and {clamp.data.negative[0]:.4g} N m; "
+        f"sigma_M = {clamp.sigma_max_nm_per_rad:.4g} N m/rad, the fitted model's link "
+        "stiffness at the positive plateau."), tables=(clamp_fit_table(clamp),),
+        figures=(("Output torque against motor 1 on the positive ramp",
+                  clamp_figure(clamp, nominal)),)),
+        ReportSection("No-load speed", text=(
+            f"omega = {speed.fit.slope:.4g} ± {speed.fit.slope_stderr:.2g} rad/s "
+            f"(line fit, residual RMS {speed.fit.residual_rms:.2g} rad)."),
+            figures=(("Link speed on the no-load run", speed_figure(speed)),)))
+
+
+def datasheet_section(measured: Mapping[str, float]) -> ReportSection:
+    """The datasheet table against the paper."""
+    return ReportSection("Datasheet against the paper (Table I)", tables=(
+        datasheet_table(measured),))

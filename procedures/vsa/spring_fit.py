@@ -1,0 +1,174 @@
+"""Fits of the spring model to measured data, with 95 % confidence intervals.
+
+The model is bench.models.vsa.load_torque with both springs the same element of the installed
+family and its parameters free (four-bar: torsion rate, crank and rocker ratios; sinh:
+torque scale and rate, the travel kept nominal), plus one nuisance parameter of the test:
+
+- `fit_sweeps`, torque-deformation sweeps: the link damping c_d, residuals the filtered link
+  balance of procedures.vsa.dynamics, L(load_torque(th1, th2, q)) + c_d L(q') - (L(G) -
+  J L(q'')), taken every `stride` samples (about one filter width apart, so that neighbouring
+  residuals are nearly independent);
+- `fit_clamped`, the clamp test's torque ramp (static, link clamped): the angle q_c at which
+  the clamp holds the link, residuals -load_torque(th1, th2, q_c) - T with T the clamp sensor.
+
+Both are solved by scipy.optimize.least_squares from a given element (nominal, or an earlier
+fit). The covariance is
+s^2 (J^T J)^-1 at the solution (s^2 the residual variance); the intervals are
++/- t(0.975, dof) standard errors.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
+
+from bench.models import vsa
+from bench.models.springs import FourBarSpring, SinhSpring, SpringElement
+from procedures.vsa.dynamics import FilteredSweep, GaussianFilter
+
+PARAMETERS = {
+    "four_bar": ("torsion_rate_nm_per_rad", "crank_ratio", "rocker_ratio"),
+    "sinh": ("torque_scale_nm", "rate_per_rad"),
+}
+"""Fitted spring parameters of each family, named as in [plant.four_bar] / [plant.sinh]."""
+_BOUNDS = {
+    "four_bar": ((1e-4, 0.02, 0.005), (100.0, 0.995, 0.99)),
+    "sinh": ((1e-6, 1.0), (100.0, 1e5)),
+}
+_PENALTY_NM = 1e3  # residual of a sample outside the trial element's travel
+
+
+@dataclass(frozen=True)
+class SpringFit:
+    """Fitted parameters (units in their names): the spring's, then the test's nuisance one.
+
+    values, stderr, ci95_low, ci95_high, start: by `names`; covariance (rows and columns by
+    `names`); t95 the Student factor of the intervals; residual_rms_nm; samples, dof, nfev,
+    status and message from least_squares.
+    """
+
+    spring_kind: str
+    names: tuple[str, ...]
+    values: tuple[float, ...]
+    stderr: tuple[float, ...]
+    covariance: tuple[tuple[float, ...], ...]
+    t95: float
+    ci95_low: tuple[float, ...]
+    ci95_high: tuple[float, ...]
+    start: tuple[float, ...]
+    residual_rms_nm: float
+    samples: int
+    dof: int
+    nfev: int
+    status: int
+    message: str
+
+    def value(self, name: str) -> float:
+        """The fitted value of parameter `name`."""
+        return self.values[self.names.index(name)]
+
+    def model(self, nominal: vsa.VsaParams, values: Sequence[float] | None = None
+              ) -> vsa.VsaParams:
+        """The nominal actuator with the fitted springs (or those of `values`, by `names`)."""
+        count = len(PARAMETERS[self.spring_kind])
+        chosen = self.values if values is None else values
+        spring = make_spring(self.spring_kind, np.array(chosen[:count]), nominal.spring1)
+        return replace(nominal, spring1=spring, spring2=spring)
+
+    def propagate(self, nominal: vsa.VsaParams,
+                  quantity: Callable[[vsa.VsaParams], float]) -> tuple[float, float]:
+        """A quantity of the fitted actuator and its 95 % half interval (delta method,
+        central differences of 1e-4 relative)."""
+        x = np.array(self.values)
+        value = quantity(self.model(nominal))
+        gradient = np.zeros_like(x)
+        for i in range(len(PARAMETERS[self.spring_kind])):
+            h = 1e-4 * max(abs(x[i]), 1e-12)
+            up, down = x.copy(), x.copy()
+            up[i] += h
+            down[i] -= h
+            gradient[i] = (quantity(self.model(nominal, up))
+                           - quantity(self.model(nominal, down))) / (2.0 * h)
+        variance = float(gradient @ np.array(self.covariance) @ gradient)
+        return value, self.t95 * math.sqrt(max(variance, 0.0))
+
+
+def make_spring(kind: str, values: np.ndarray, nominal: SpringElement) -> SpringElement:
+    """Element of family `kind` with the parameters `values` (PARAMETERS order)."""
+    if kind == "four_bar":
+        return FourBarSpring(*(float(v) for v in values))
+    if not isinstance(nominal, SinhSpring):
+        raise ValueError("a sinh fit needs the nominal sinh element for its travel")
+    return SinhSpring(float(values[0]), float(values[1]), nominal.max_deflection_rad)
+
+
+def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, float],
+         torque: Callable[[vsa.VsaParams, float], np.ndarray], measured: np.ndarray
+         ) -> SpringFit:
+    """Least squares of torque(model, nuisance) - measured over the spring parameters (from
+    those of `nominal`) and the nuisance parameter (name, start, low, high)."""
+    name, start, low_n, high_n = nuisance
+    names = (*PARAMETERS[kind], name)
+    x0 = np.array([*(float(getattr(nominal.spring1, n)) for n in PARAMETERS[kind]), start])
+    low, high = _BOUNDS[kind]
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        try:
+            spring = make_spring(kind, x[:-1], nominal.spring1)
+        except ValueError:
+            return np.full(measured.shape, _PENALTY_NM)
+        model = replace(nominal, spring1=spring, spring2=spring)
+        with np.errstate(invalid="ignore", over="ignore"):
+            value = torque(model, float(x[-1]))
+        return np.nan_to_num(value - measured, nan=_PENALTY_NM, posinf=_PENALTY_NM,
+                             neginf=-_PENALTY_NM)
+
+    solution = least_squares(residuals, x0, bounds=((*low, low_n), (*high, high_n)),
+                             x_scale="jac", xtol=1e-12, ftol=1e-12)
+    dof = max(1, measured.size - x0.size)
+    variance = float(solution.fun @ solution.fun) / dof
+    try:
+        covariance = variance * np.linalg.inv(solution.jac.T @ solution.jac)
+    except np.linalg.LinAlgError:
+        covariance = np.full((x0.size, x0.size), math.nan)
+    stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    t95 = float(stats.t.ppf(0.975, dof))
+    half = t95 * stderr
+    x = solution.x
+    return SpringFit(
+        spring_kind=kind, names=names, values=tuple(x.tolist()), stderr=tuple(stderr.tolist()),
+        covariance=tuple(tuple(row) for row in covariance.tolist()), t95=t95,
+        ci95_low=tuple((x - half).tolist()), ci95_high=tuple((x + half).tolist()),
+        start=tuple(x0.tolist()), residual_rms_nm=math.sqrt(float(np.mean(solution.fun**2))),
+        samples=int(measured.size), dof=dof, nfev=int(solution.nfev),
+        status=int(solution.status), message=str(solution.message))
+
+
+def fit_sweeps(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, nominal: vsa.VsaParams,
+               kind: str, stride: int) -> SpringFit:
+    """Fit the spring family `kind` and the link damping to the sweeps (module docstring)."""
+    known = np.concatenate([s.known_torque_nm[::stride] for s in sweeps])
+    rate = np.concatenate([s.link_rate_rad_s[::stride] for s in sweeps])
+
+    def torque(model: vsa.VsaParams, damping: float) -> np.ndarray:
+        return np.concatenate([
+            filt.smooth(vsa.load_torque(model, s.th1_rad, s.th2_rad, s.link_rad))[::stride]
+            for s in sweeps]) + damping * rate
+
+    return _fit(kind, nominal, ("link_damping_nm_s_per_rad", 0.1, 0.0, 100.0), torque, known)
+
+
+def fit_clamped(th1_rad: np.ndarray, th2_rad: np.ndarray, sensor_nm: np.ndarray,
+                start: vsa.VsaParams, kind: str) -> SpringFit:
+    """Fit the spring family `kind` and the clamped link angle to a clamp ramp: motor angles
+    (rad, after the stage) and the clamp sensor's torque (N m) (module docstring), starting
+    from the springs of `start`."""
+    def torque(model: vsa.VsaParams, clamp_rad: float) -> np.ndarray:
+        return -vsa.load_torque(model, th1_rad, th2_rad, clamp_rad)
+
+    return _fit(kind, start, ("clamp_angle_rad", 0.0, -0.1, 0.1), torque, sensor_nm)

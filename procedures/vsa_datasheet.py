@@ -1,0 +1,110 @@
+"""vsa-datasheet: the VSA-HD's Table I measured on the bench, next to the paper's row.
+
+One run: the torque-deformation schedule (sigma-bar_M, sigma_min, spring fit, repeatability),
+the symmetric stiffness-settling runs (T_sigma; sigma-dot from the torque-deformation
+stiffnesses), the clamp test (tau_M, sigma_M) and the no-load speed run (omega), then the
+actuator is parked and both drives disabled before the analysis. Schedules:
+procedures.vsa.deformation, .settling and .limits; [procedure.torque_deformation],
+[procedure.settling] and [procedure.limits] set them.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from procedures.base import Measurement, Procedure, RunContext
+from procedures.reporting import ReportSection
+from procedures.stiffness_settling import SETTLING_MEASUREMENTS, measure_settling
+from procedures.torque_deformation import DEFORMATION_MEASUREMENTS, measure_deformation
+from procedures.vsa.deformation import DeformationResult, SweepSchedule, analyse, run_schedule
+from procedures.vsa.limits import (
+    ClampResult,
+    LimitSchedule,
+    SpeedResult,
+    analyse_clamp,
+    clamp_test,
+    speed_test,
+)
+from procedures.vsa.report_datasheet import datasheet_section, limit_sections
+from procedures.vsa.report_deformation import deformation_sections
+from procedures.vsa.report_settling import settling_sections
+from procedures.vsa.settling import SettlingResult, SettlingSchedule, run_settling
+from procedures.vsa.setup import ActuatorParameters, start_actuator
+
+LIMIT_MEASUREMENTS = (
+    Measurement("tau_max", "N m", description="largest output torque (clamp plateau)"),
+    Measurement("sigma_max", "N m/rad", description="link stiffness at tau_max (clamp ramp)"),
+    Measurement("omega_max", "rad/s", description="no-load link speed"),
+)
+
+
+class VsaDatasheetParameters(ActuatorParameters):
+    """The actuator and test load, and the schedules of the three tests."""
+
+    torque_deformation: SweepSchedule = Field(default_factory=SweepSchedule)
+    settling: SettlingSchedule = Field(default_factory=SettlingSchedule)
+    limits: LimitSchedule = Field(default_factory=LimitSchedule)
+
+
+class VsaDatasheet(Procedure):
+    """Table I of the VSA-HD: torque, stiffness, stiffness velocity and speed figures."""
+
+    name = "vsa-datasheet"
+    description = "VSA-HD datasheet (paper Table I): all figures, next to the paper's"
+    default_bench = "vsa-hd"
+    parameters = VsaDatasheetParameters
+    measurements = (*LIMIT_MEASUREMENTS, *DEFORMATION_MEASUREMENTS, *SETTLING_MEASUREMENTS)
+
+    def __init__(self) -> None:
+        self.deformation: DeformationResult | None = None
+        self.settling: SettlingResult | None = None
+        self.clamp: ClampResult | None = None
+        self.speed: SpeedResult | None = None
+        self.figures: dict[str, float] = {}
+
+    def run(self, ctx: RunContext) -> None:
+        """The tests, park, analysis (see the module docstring)."""
+        p: VsaDatasheetParameters = ctx.params
+        actuator = start_actuator(ctx, p)
+        sweeps = run_schedule(ctx, actuator, p, p.torque_deformation, progress=(0.0, 0.6))
+        settling = run_settling(ctx, actuator, p, p.settling, probe_stiffness=False,
+                                progress=(0.6, 0.8))
+        ctx.progress(0.8, "maximum torque, output clamped")
+        clamp = clamp_test(ctx, actuator, p.limits)
+        ctx.progress(0.88, "no-load speed")
+        self.speed = speed_test(ctx, actuator, p, p.limits)
+        actuator.park(p.limits.preset_pace_rad_s, p.limits.preset_move_min_s)
+        actuator.disable()
+        ctx.progress(0.95, "analysis")
+        self.deformation = analyse(sweeps, p, p.torque_deformation, ctx.cycle_period_s)
+        measure_deformation(ctx, self.deformation)
+        self.settling = settling.result(
+            (self.deformation.at(self.deformation.preset_max_rad).unloaded_nm_per_rad,
+             self.deformation.at(0.0).unloaded_nm_per_rad), "the torque-deformation run")
+        measure_settling(ctx, self.settling)
+        self.clamp = analyse_clamp(clamp, p, self.deformation.fit.model(p.nominal()))
+        ctx.measure("tau_max", clamp.tau_max_nm)
+        ctx.measure("sigma_max", self.clamp.sigma_max_nm_per_rad)
+        ctx.measure("omega_max", self.speed.fit.slope)
+        ctx.fit("clamp_spring_model", self.clamp.fit)
+        ctx.fit("omega_line", self.speed.fit)
+        self.figures = {
+            "tau_max": clamp.tau_max_nm, "sigma_max": self.clamp.sigma_max_nm_per_rad,
+            "sigma_max_unloaded": self.settling.sigma_max_unloaded,
+            "sigma_min_unloaded": self.settling.sigma_min_unloaded,
+            "stiffness_velocity": self.settling.stiffness_velocity,
+            "omega_max": self.speed.fit.slope, "settling_time": self.settling.settling_time_s}
+        ctx.progress(1.0, "done")
+
+    def report_sections(self) -> tuple[ReportSection, ...]:
+        """Table I against the paper, then each test's sections (what the run got to)."""
+        sections: list[ReportSection] = []
+        if self.figures:
+            sections.append(datasheet_section(self.figures))
+        if self.deformation is not None:
+            sections += deformation_sections(self.deformation)
+        if self.settling is not None:
+            sections += settling_sections(self.settling)
+        if self.clamp is not None and self.speed is not None and self.deformation is not None:
+            sections += limit_sections(self.clamp, self.speed, self.deformation.nominal)
+        return tuple(sections)

@@ -1,0 +1,108 @@
+"""Fixtures of the VSA-HD bench and procedure tests: in-process runs and what the bus saw.
+
+`run_vsa` runs a procedure of the vsa-hd bench in-process (bench.session.run_procedure) with
+`--set` overrides, once per session for the same arguments (tests that look at one run from
+different sides share it); `default_datasheet` is the default `vsa-datasheet` run; `drive_states_on_bus` reads each drive's last statusword from a run's CAN trace,
+as a tester with a bus monitor would, so the abort tests need no handle on the simulation.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+import pytest
+
+from bench.cli import EXIT_CODES
+from bench.session import RunRequest, run_procedure
+from protocols.cia402 import State, state_from_statusword
+from protocols.sdo import SdoKind, decode_sdo
+
+STATUSWORD = 0x6041
+SHORT_DATASHEET = (
+    "procedure.torque_deformation.preset_fractions=[0.0, 0.9, 1.0]",
+    "procedure.torque_deformation.approaches=1", "procedure.settling.hold_s=0.2",
+    "procedure.limits.hold_s=0.15", "procedure.limits.ramp_s=1.0")
+"""A shorter vsa-datasheet: three presets visited once, shorter holds and ramps (35 s
+simulated instead of 65 s)."""
+
+
+@dataclass(frozen=True)
+class VsaRun:
+    """One in-process run: exit code, results.json and the run folder."""
+
+    code: int
+    results: dict
+    folder: Path
+
+    def measured(self, name: str) -> float:
+        """The value of measurement `name`."""
+        return self.results["measurements"][name]["value"]
+
+    def truth(self, name: str) -> float:
+        """The simulated plant's true value of `name`."""
+        return self.results["sim_truth"][name]
+
+
+def _run(out: Path, procedure: str, sets: tuple[str, ...]) -> VsaRun:
+    record, folder = run_procedure(RunRequest(procedure=procedure, sets=sets, out_dir=out),
+                                   stdin=io.StringIO(), stderr=io.StringIO())
+    results = json.loads((folder.path / "results.json").read_text())
+    return VsaRun(EXIT_CODES[record.outcome], results, folder.path)
+
+
+@pytest.fixture(scope="session")
+def run_vsa(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., VsaRun]:
+    """Run a vsa-hd procedure in-process with `--set` overrides (cached per arguments)."""
+    out = tmp_path_factory.mktemp("vsa-runs")
+    runs: dict[tuple[str, ...], VsaRun] = {}
+
+    def run(procedure: str, *sets: str) -> VsaRun:
+        key = (procedure, *sets)
+        if key not in runs:
+            runs[key] = _run(out, procedure, sets)
+        return runs[key]
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def default_datasheet(run_vsa: Callable[..., VsaRun]) -> VsaRun:
+    """The default `bench run vsa-datasheet`."""
+    return run_vsa("vsa-datasheet")
+
+
+@pytest.fixture(scope="session")
+def short_datasheet() -> tuple[str, ...]:
+    """`--set`s of a shorter vsa-datasheet."""
+    return SHORT_DATASHEET
+
+
+def _statuswords(trace: Path, node_ids: tuple[int, ...]) -> dict[int, int]:
+    """Last statusword of each node on the bus: its TPDO1 or an SDO upload of 0x6041."""
+    last: dict[int, int] = {}
+    for msg in can.LogReader(str(trace)):
+        node = msg.arbitration_id & 0x7F
+        if node not in node_ids or msg.is_error_frame:
+            continue
+        function = msg.arbitration_id - node
+        if function == 0x180 and msg.dlc >= 2:
+            last[node] = int.from_bytes(msg.data[:2], "little")
+        elif function == 0x580 and msg.dlc == 8:
+            frame = decode_sdo(bytes(msg.data), is_request=False)
+            if frame.kind is SdoKind.UPLOAD_RESPONSE_EXPEDITED and frame.index == STATUSWORD:
+                last[node] = int.from_bytes(frame.payload[:2], "little")
+    return last
+
+
+@pytest.fixture
+def drive_states_on_bus() -> Callable[[Path], dict[int, State]]:
+    """CiA 402 state of drives 1 and 2 from the last statusword in a run's trace.asc."""
+    def states(folder: Path) -> dict[int, State]:
+        return {node: state_from_statusword(word)
+                for node, word in _statuswords(folder / "trace.asc", (1, 2)).items()}
+    return states

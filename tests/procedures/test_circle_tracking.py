@@ -1,0 +1,66 @@
+"""circle-tracking on the simulated cable robot: stiff beats soft, calibration helps, the plans
+are written, and slack cables and tracker dropouts abort to a safe state.
+
+The runs are shorter than the paper's: 120 points 0.15 s apart (18 s a lap instead of 36 s)
+and a slider speed limit of 40 mm/s for the stiff plan (20 mm/s cannot follow the faster
+path). Default friction and disturbance throughout.
+"""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from procedures.cable.rig import SLIDER_NODES
+from protocols.cia402 import State
+
+SHORT = ("procedure.n_points=120", "procedure.dt_s=0.15", "procedure.max_speed_mm_s=40.0",
+         "procedure.move_speed_mm_s=40.0", "procedure.settle_s=1.0")
+
+
+def test_stiff_tracking_beats_soft_and_calibration_beats_nominal(
+        run_cable, calibration_file, check_configuration) -> None:
+    nominal = run_cable("circle-tracking", *SHORT)
+    assert nominal.code == 0, nominal.results["reason"]
+    margin = nominal.measured("tracking_margin_mm")
+    assert margin == pytest.approx(nominal.measured("rms_error_soft")
+                                   - nominal.measured("rms_error_stiff"))
+    assert margin > 0.1
+    assert nominal.measured("rms_error_stiff_offset_removed") < \
+        nominal.measured("rms_error_soft_offset_removed")
+    assert nominal.measured("stiff_plan_min_stiffness_gain") > 1.0
+    with (nominal.folder / "planned_trajectories.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    assert {row["plan"] for row in rows} == {"soft", "stiff", "raw"}
+    assert len(rows) == 3 * 120 and float(rows[0]["x_mm"]) == pytest.approx(-60.0)
+    for row in rows:
+        if row["plan"] != "raw":
+            check_configuration([float(row[f"{n}_mm"]) for n in SLIDER_NODES],
+                                [float(row["x_mm"]), float(row["y_mm"])])
+    report = (nominal.folder / "report.html").read_text()
+    assert "Circle tracking" in report and report.count("data:image/png") >= 3
+
+    calibrated = run_cable("circle-tracking", *SHORT,
+                           f"procedure.calibration_file='{calibration_file}'")
+    assert calibrated.code == 0, calibrated.results["reason"]
+    for run in ("soft", "stiff"):
+        assert calibrated.measured(f"rms_error_{run}") < 0.7 * nominal.measured(
+            f"rms_error_{run}")
+    assert set(calibrated.slider_states().values()) == {State.SWITCH_ON_DISABLED}
+
+
+@pytest.mark.parametrize(("sets", "reason"), [
+    (("plant.disturbance.constant_n=[-1.5, 4.5]",), "cable 3 slack: spring extension"),
+    (("plant.tracker.dropout_probability=0.05", "plant.tracker.dropout_length_frames=30"),
+     "tracker dropout: no valid marker frame for"),
+])
+def test_slack_cable_and_tracker_dropout_abort_to_a_safe_state(
+        run_cable, sets: tuple[str, ...], reason: str) -> None:
+    run = run_cable("circle-tracking", "procedure.n_points=60", "procedure.dt_s=0.3",
+                    "procedure.max_speed_mm_s=40.0",
+                    *sets)
+    assert run.code == 3 and run.results["outcome"] == "ABORTED"
+    assert run.results["reason"].startswith(reason)
+    assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
+    assert "sim_truth" in run.results

@@ -1,0 +1,98 @@
+"""vsa-datasheet end to end: Table I against the plant's truth and the paper, for the default
+actuator and for changed springs (both families) and loads; the abort paths.
+
+Tolerances are the acceptance's: 5 % of the plant's truth, 25 % of the paper's Table I
+(default actuator only), spring parameters within 3 %. The variants run a shorter schedule
+(tests/conftest.py SHORT_DATASHEET).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+
+import pytest
+
+from bench.models.vsa import DATASHEET_UNITS
+from procedures.vsa.spring_fit import PARAMETERS
+from procedures.vsa.table_i import TABLE_I
+from protocols.cia402 import State
+
+DISABLED = {State.SWITCH_ON_DISABLED, State.FAULT}
+
+
+def assert_follows_truth(run, truth_tolerance: float = 0.05) -> None:
+    """Every datasheet figure within the tolerance of the plant's truth, springs within 3 %."""
+    for name in DATASHEET_UNITS:
+        assert run.measured(name) == pytest.approx(run.truth(name), rel=truth_tolerance), name
+    fit = run.results["fits"]["spring_model"]
+    spring = run.results["sim_truth"]["spring"]
+    for name in PARAMETERS[run.results["sim_truth"]["spring_kind"]]:
+        assert fit["values"][fit["names"].index(name)] == pytest.approx(spring[name],
+                                                                       rel=0.03), name
+
+
+def test_default_datasheet_matches_truth_and_paper(default_datasheet) -> None:
+    run = default_datasheet
+    assert run.code == 0, run.results["reason"]
+    assert_follows_truth(run)
+    for name, paper in TABLE_I.items():
+        assert run.measured(name) == pytest.approx(paper, rel=0.25), name
+    for name, unit in DATASHEET_UNITS.items():
+        assert run.results["measurements"][name]["unit"] == unit
+    stats = run.results["cycle_stats"]
+    assert stats["clock"] == "lockstep" and stats["count"] > 30_000
+
+
+def test_default_report_puts_the_measured_row_next_to_the_paper(default_datasheet) -> None:
+    page = (default_datasheet.folder / "report.html").read_text()
+    for heading in ("Datasheet against the paper (Table I)", "Torque-deflection family",
+                    "Stiffness range vs load", "Spring-model fit",
+                    "Stiffness settling trajectories", "Maximum torque and stiffness"):
+        assert heading in page
+    assert "paper: Catalano" in page and page.count("data:image/png;base64,") == 5
+
+
+@pytest.mark.parametrize("changes", [
+    ("plant.four_bar.torsion_rate_nm_per_rad=0.18",),
+    ("plant.four_bar.crank_ratio=0.69", "plant.four_bar.rocker_ratio=0.205"),
+    ("plant.link.test_mass_kg=3.5", "procedure.test_mass_kg=3.5",
+     "plant.link.mass_arm_m=0.25", "procedure.mass_arm_m=0.25"),
+    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
+    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh", "plant.sinh.rate_per_rad=500",
+     "plant.sinh.torque_scale_nm=0.02"),
+], ids=["four-bar-rate", "four-bar-geometry", "load", "sinh", "sinh-changed"])
+def test_figures_follow_the_changed_truth(run_vsa, short_datasheet, changes) -> None:
+    run = run_vsa("vsa-datasheet", *short_datasheet, *changes)
+    # the sinh preset range is 1.05 rad: the paper's 0.05 % mean repeatability is ~2 motor
+    # increments there, so only the four-bar runs must PASS; every run must finish
+    assert run.results["outcome"] != "ABORTED", run.results["reason"]
+    if "plant.spring_kind=sinh" not in changes:
+        assert run.code == 0, run.results["reason"]
+    assert_follows_truth(run)
+
+
+def test_drive_fault_mid_sweep_aborts_with_both_drives_disabled(run_vsa,
+                                                                drive_states_on_bus) -> None:
+    fault = 'sim.faults=[{kind = "drive_fault", node_id = 1, at_s = 4.0, emcy_code = 0x2310}]'
+    run = run_vsa("vsa-datasheet", fault)
+    assert run.code == 3 and run.results["outcome"] == "ABORTED"
+    assert "node 1: device fault 0x2310" in run.results["reason"]
+    assert set(drive_states_on_bus(run.folder).values()) <= DISABLED
+    for name in ("config.toml", "results.json", "signals.parquet", "trace.asc",
+                 "signals.rrd", "run.log", "report.html"):
+        assert (run.folder / name).stat().st_size > 0, name
+    assert 3_900 <= run.results["cycle_stats"]["count"] <= 5_000
+
+
+def test_interrupt_aborts_with_both_drives_disabled(run_vsa, drive_states_on_bus) -> None:
+    timer = threading.Timer(3.0, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:  # the extra --set keeps this run apart from the cached default run
+        run = run_vsa("vsa-datasheet", "sim.seed=1")
+    finally:
+        timer.cancel()
+    assert run.code == 3 and run.results["reason"].startswith("interrupted")
+    assert set(drive_states_on_bus(run.folder).values()) <= DISABLED
+    assert (run.folder / "signals.parquet").stat().st_size > 0
