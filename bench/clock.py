@@ -113,16 +113,26 @@ class LockstepClock:
         return self.count * self.period_s
 
     def cycle(self) -> None:
-        """One cycle: SYNC, every expected TPDO, heartbeat check."""
+        """One cycle: SYNC, every expected TPDO, heartbeat check.
+
+        Nodes whose TPDOs did not come are named in the BusTimeout and no longer waited for,
+        so the cycles of a teardown still run the plant and bring the other drives to rest
+        instead of timing out once per drive.
+        """
         if self._started is None:
             self._started = time.perf_counter()
         self.network.send_sync()
         self.count += 1
+        if not self.expected_tpdos:  # nobody left to wait for: still take in every answer
+            self.network.poll(0.0)
         try:
             self.network.wait_fresh(self.expected_tpdos, LOCKSTEP_TIMEOUT_S)
         except BusTimeout:
-            silent = ", ".join(str(node.node_id) for node in self.nodes if not node.fresh)
-            raise BusTimeout(f"the TPDOs of node {silent} after SYNC {self.count}",
+            silent = [node for node in self.nodes if not node.fresh]
+            self.nodes = tuple(node for node in self.nodes if node.fresh)
+            self.expected_tpdos = expected_tpdos(self.nodes)
+            names = ", ".join(str(node.node_id) for node in silent)
+            raise BusTimeout(f"the TPDOs of node {names} after SYNC {self.count}",
                              LOCKSTEP_TIMEOUT_S) from None
         self.network.check_heartbeats()
 

@@ -105,3 +105,17 @@ def test_realtime_measures_jitter_and_late_frames(buses) -> None:
     assert stats.late_frames >= 2  # the silent cycle's two; a loaded machine may add some
     assert stats.wall_s >= 0.199
     assert 0 <= stats.jitter_p50_us <= stats.jitter_p99_us <= stats.jitter_max_us
+
+
+def test_lockstep_stops_waiting_for_a_node_that_went_silent(buses, monkeypatch) -> None:
+    monkeypatch.setattr(bench.clock, "LOCKSTEP_TIMEOUT_S", 0.05)
+    master, device = buses
+    responder = Responder(device, silent=frozenset(range(3, 100)))
+    clock = clocked(LockstepClock, master, responder, 0.001)
+    clock.cycle()
+    clock.cycle()
+    with pytest.raises(BusTimeout, match="the TPDOs of node 1 after SYNC 3"):
+        clock.cycle()
+    for _ in range(5):  # a teardown's cycles: the plant runs on, nobody waits for node 1
+        clock.cycle()
+    assert clock.count == responder.syncs == 8 and clock.expected_tpdos == 0
