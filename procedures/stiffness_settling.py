@@ -10,6 +10,10 @@ limit.
 
 from __future__ import annotations
 
+from typing import Self
+
+from pydantic import model_validator
+
 from procedures.base import Measurement, Procedure, RunContext
 from procedures.reporting import ReportSection
 from procedures.vsa.report_settling import settling_sections
@@ -34,6 +38,11 @@ SETTLING_MEASUREMENTS = (
 
 class StiffnessSettlingParameters(ActuatorParameters, SettlingSchedule):
     """The actuator and test load (ActuatorParameters) and the schedule (SettlingSchedule)."""
+
+    @model_validator(mode="after")
+    def _probe_within_load(self) -> Self:
+        self.check_within_load(self.probe_torque_nm, "probe_torque_nm")
+        return self
 
 
 def measure_settling(ctx: RunContext, result: SettlingResult) -> None:

@@ -8,6 +8,10 @@ Repeatability limits are the paper's (Sec. V-B: max below 1 %, mean 0.05 %).
 
 from __future__ import annotations
 
+from typing import Self
+
+from pydantic import model_validator
+
 from procedures.base import Measurement, Procedure, RunContext
 from procedures.reporting import ReportSection
 from procedures.vsa.deformation import DeformationResult, SweepSchedule, analyse, run_schedule
@@ -31,6 +35,11 @@ DEFORMATION_MEASUREMENTS = (
 
 class TorqueDeformationParameters(ActuatorParameters, SweepSchedule):
     """The actuator and test load (ActuatorParameters) and the schedule (SweepSchedule)."""
+
+    @model_validator(mode="after")
+    def _amplitude_within_load(self) -> Self:
+        self.check_within_load(self.torque_amplitude_nm, "torque_amplitude_nm")
+        return self
 
 
 def measure_deformation(ctx: RunContext, result: DeformationResult) -> None:

@@ -10,7 +10,9 @@ procedures.vsa.deformation, .settling and .limits; [procedure.torque_deformation
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Self
+
+from pydantic import Field, model_validator
 
 from procedures.base import Measurement, Procedure, RunContext
 from procedures.reporting import ReportSection
@@ -44,6 +46,12 @@ class VsaDatasheetParameters(ActuatorParameters):
     torque_deformation: SweepSchedule = Field(default_factory=SweepSchedule)
     settling: SettlingSchedule = Field(default_factory=SettlingSchedule)
     limits: LimitSchedule = Field(default_factory=LimitSchedule)
+
+    @model_validator(mode="after")
+    def _amplitude_within_load(self) -> Self:
+        self.check_within_load(self.torque_deformation.torque_amplitude_nm,
+                               "torque_deformation.torque_amplitude_nm")
+        return self
 
 
 class VsaDatasheet(Procedure):
@@ -87,6 +95,8 @@ class VsaDatasheet(Procedure):
         ctx.measure("sigma_max", self.clamp.sigma_max_nm_per_rad)
         ctx.measure("omega_max", self.speed.fit.slope)
         ctx.fit("clamp_spring_model", self.clamp.fit)
+        ctx.fit("sigma_max", {"value_nm_per_rad": self.clamp.sigma_max_nm_per_rad,
+                              "ci95_nm_per_rad": self.clamp.sigma_max_ci95_nm_per_rad})
         ctx.fit("omega_line", self.speed.fit)
         self.figures = {
             "tau_max": clamp.tau_max_nm, "sigma_max": self.clamp.sigma_max_nm_per_rad,

@@ -2,8 +2,9 @@
 
 `run_vsa` runs a procedure of the vsa-hd bench in-process (bench.session.run_procedure) with
 `--set` overrides, once per session for the same arguments (tests that look at one run from
-different sides share it); `default_datasheet` is the default `vsa-datasheet` run; `drive_states_on_bus` reads each drive's last statusword from a run's CAN trace,
-as a tester with a bus monitor would, so the abort tests need no handle on the simulation.
+different sides share it); `default_datasheet` is the default `vsa-datasheet` run;
+`drive_states_on_bus` reads each drive's last statusword from a run's CAN trace, as a tester
+with a bus monitor would, so the abort tests need no handle on the simulation.
 """
 
 from __future__ import annotations

@@ -6,7 +6,9 @@ with the holding torque fed forward, so it damps the clamped rotor on the stiff 
 an open-loop torque ramp leaves ringing) towards `overdrive` times what its drive's torque limit
 could give, which the motor cannot reach: its loop saturates, the motor stalls at its amplifier
 limit and the clamp's torque sensor reads the plateau, the largest torque of that direction (at
-standstill, so without friction). The same negative; tau_M is the smaller. A ramp, not a step: a
+standstill, so without friction). Where the springs are so far off nominal that the ramp's end
+does not saturate the loop, motor 1 pushes on, th1 moving at a rate proportional to the torque
+still missing, until it does. The same negative; tau_M is the smaller. A ramp, not a step: a
 step would overshoot into the springs' rating. sigma_M is the link stiffness at tau_M: with the
 link clamped, the spring angle c = ((N + 1) q - th1) / N moves with th1 only, so sigma = (N + 1)
 dT / dth1 with T the sensor torque. The curve T(th1) steepens like T^3 towards tau_M (the
@@ -45,8 +47,9 @@ class LimitSchedule(ProcedureParameters):
     ramp_s: float = Field(1.5, gt=0.0, le=30.0)
     """Ramp of the output torque from zero towards overdrive x the drive's limit."""
     overdrive: float = Field(1.3, ge=1.05, le=2.0)
-    push_rate_rad_s: float = Field(0.5, gt=0.0, le=10.0)
-    """Rate of th1 past the ramp's end until motor 1's loop saturates (springs off nominal)."""
+    push_gain_rad_per_nm_s: float = Field(0.2, gt=0.0, le=2.0)
+    """Past the ramp's end, until motor 1's loop saturates (springs off nominal), th1 moves
+    at this gain times the torque still missing to the ramp's aim."""
     push_max_s: float = Field(2.0, gt=0.0, le=30.0)
     hold_s: float = Field(0.2, gt=0.0, le=10.0)
     preset_pace_rad_s: float = Field(150.0, gt=0.0, le=300.0)
@@ -77,11 +80,12 @@ class ClampData:
 @dataclass(frozen=True)
 class ClampResult:
     """Clamp test analysed: the data, the spring model fitted to the positive ramp and
-    sigma_M (N m/rad) at the positive plateau."""
+    sigma_M (N m/rad) at the positive plateau with its 95 % half interval."""
 
     data: ClampData
     fit: SpringFit
     sigma_max_nm_per_rad: float
+    sigma_max_ci95_nm_per_rad: float
 
 
 @dataclass(frozen=True)
@@ -96,18 +100,20 @@ class SpeedResult:
 
 def _ramp(actuator: VsaActuator, start_nm: float, end_nm: float, duration_s: float
           ) -> np.ndarray:
-    """Output torque ramp from start to end (N m, clamped); the cycles' trace."""
-    plan = clamp_plan(actuator.model, actuator.references_rad[1], start_nm, end_nm,
-                      duration_s, actuator.ctx.cycle_period_s)
+    """Output torque ramp from start to end (N m, clamped), from motor 1's present reference;
+    the cycles' trace."""
+    th1, th2 = actuator.references_rad
+    plan = clamp_plan(actuator.model, th2, start_nm, end_nm, duration_s,
+                      actuator.ctx.cycle_period_s).from_th1(th1)
     with actuator.capture() as trace:
         actuator.follow(plan, Phase.CLAMP_RAMP)
     return np.array(trace)
 
 
-def _push(actuator: VsaActuator, sign: float, schedule: LimitSchedule) -> np.ndarray:
-    """Move th1 on by `push_rate_rad_s` in the direction `sign` until motor 1's loop has been
-    saturated (its drive's torque limit) for 20 cycles; the cycles' trace. BusTimeout when
-    it does not saturate within `push_max_s`."""
+def _push(actuator: VsaActuator, aim_nm: float, schedule: LimitSchedule) -> np.ndarray:
+    """Move th1 on, at `push_gain_rad_per_nm_s` times the clamp torque still missing to
+    `aim_nm` (N m), until motor 1's loop has been saturated (its drive's torque limit) for 20
+    cycles; the cycles' trace. BusTimeout when it does not saturate within `push_max_s`."""
     limit, dt = actuator.max_torque_nm[0], actuator.ctx.cycle_period_s
     saturated = 0
     with actuator.capture() as trace:
@@ -116,7 +122,8 @@ def _push(actuator: VsaActuator, sign: float, schedule: LimitSchedule) -> np.nda
             if saturated >= 20:
                 break
             th1, _ = actuator.references_rad
-            actuator.set_reference(th1_rad=th1 + sign * schedule.push_rate_rad_s * dt)
+            missing = aim_nm - actuator.clamp_torque_nm
+            actuator.set_reference(th1_rad=th1 + schedule.push_gain_rad_per_nm_s * missing * dt)
             actuator.cycle()
         else:
             raise BusTimeout("motor 1 to reach its torque limit against the clamp",
@@ -142,12 +149,12 @@ def clamp_test(ctx: RunContext, actuator: VsaActuator, schedule: LimitSchedule) 
     ctx.prompt("clamp_output", "Clamp the output shaft with the bar hanging (q = 0)")
     beyond = schedule.overdrive * actuator.max_torque_nm[0] * actuator.model.motor_to_link_ratio
     rise = np.concatenate([_ramp(actuator, 0.0, beyond, schedule.ramp_s),
-                           _push(actuator, 1.0, schedule)])
+                           _push(actuator, beyond, schedule)])
     rise = rise[rise[:, 5] < actuator.max_torque_nm[0]]  # the loop not yet saturated
     positive = _plateau(actuator, schedule.hold_s)
     _ramp(actuator, beyond, 0.0, schedule.ramp_s)
     _ramp(actuator, 0.0, -beyond, schedule.ramp_s)
-    _push(actuator, -1.0, schedule)
+    _push(actuator, -beyond, schedule)
     negative = _plateau(actuator, schedule.hold_s)
     _ramp(actuator, -beyond, 0.0, schedule.ramp_s)
     ctx.prompt("release_output", "Release the output clamp")
@@ -164,9 +171,9 @@ def analyse_clamp(data: ClampData, params: ActuatorParameters, start: vsa.VsaPar
     fit = fit_clamped(data.ramp[:, 1], data.ramp[:, 2], data.ramp[:, 4], start,
                       params.spring_kind)
     _, th1, th2 = data.positive
-    sigma = float(vsa.link_stiffness(fit.model(start), th1, th2,
-                                     fit.value("clamp_angle_rad")))
-    return ClampResult(data, fit, sigma)
+    sigma, ci95 = fit.propagate(start, lambda model, clamp_rad: float(
+        vsa.link_stiffness(model, th1, th2, clamp_rad)))
+    return ClampResult(data, fit, sigma, ci95)
 
 
 def _speed_run(actuator: VsaActuator, schedule: LimitSchedule) -> np.ndarray:

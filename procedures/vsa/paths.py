@@ -19,7 +19,7 @@ close enough to its static plan that the springs stay clear of their toggle; the
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -43,8 +43,12 @@ class Plan:
     th2_rad: np.ndarray
     feedforward_nm: np.ndarray
 
-    def __len__(self) -> int:
-        return len(self.th1_rad)
+    def from_th1(self, th1_rad: float) -> Plan:
+        """The plan starting at motor 1 angle `th1_rad` (rad) instead of its own start, the
+        difference blended out over its length (minimum jerk)."""
+        n = len(self.th1_rad)
+        fade = 1.0 - minimum_jerk(np.arange(1, n + 1) / n)
+        return replace(self, th1_rad=self.th1_rad + (th1_rad - self.th1_rad[0]) * fade)
 
 
 def _feedforward(model: vsa.VsaParams, th1: np.ndarray, th2: np.ndarray,

@@ -11,6 +11,7 @@ from bench.models import vsa
 from bench.models.vsa import DATASHEET_UNITS
 from procedures.reporting import ReportSection, ReportTable
 from procedures.vsa.limits import ClampResult, SpeedResult
+from procedures.vsa.report_deformation import fit_table
 from procedures.vsa.table_i import PAPER_SYMBOLS, TABLE_I, TABLE_I_SOURCE
 
 
@@ -58,23 +59,15 @@ def datasheet_table(measured: Mapping[str, float]) -> ReportTable:
                        tuple(rows), f"paper: {TABLE_I_SOURCE}")
 
 
-def clamp_fit_table(clamp: ClampResult) -> ReportTable:
-    """The spring model fitted to the clamp ramp, with 95 % intervals."""
-    fit = clamp.fit
-    return ReportTable(("parameter", "fitted", "95 % low", "95 % high", "start"),
-                       tuple(zip(fit.names, fit.values, fit.ci95_low, fit.ci95_high, fit.start,
-                                 strict=True)),
-                       f"{fit.spring_kind} spring model fitted to the positive ramp "
-                       f"({fit.samples} samples, residual RMS {fit.residual_rms_nm:.3g} N m)")
-
-
 def limit_sections(clamp: ClampResult, speed: SpeedResult, nominal: vsa.VsaParams
                    ) -> tuple[ReportSection, ...]:
     """Clamp ramp and speed run."""
     return (ReportSection("Maximum torque and stiffness (output clamped)", text=(
         f"Plateaus {clamp.data.positive[0]:.4g} N m and {clamp.data.negative[0]:.4g} N m; "
-        f"sigma_M = {clamp.sigma_max_nm_per_rad:.4g} N m/rad, the fitted model's link "
-        "stiffness at the positive plateau."), tables=(clamp_fit_table(clamp),),
+        f"sigma_M = {clamp.sigma_max_nm_per_rad:.4g} ± {clamp.sigma_max_ci95_nm_per_rad:.2g} "
+        "N m/rad (95 %), the fitted model's link stiffness at the positive plateau."),
+        tables=(fit_table(clamp.fit, f"{clamp.fit.spring_kind} spring model fitted to the "
+                                     "positive ramp (start: the torque-deformation fit)"),),
         figures=(("Output torque against motor 1 on the positive ramp",
                   clamp_figure(clamp, nominal)),)),
         ReportSection("No-load speed", text=(

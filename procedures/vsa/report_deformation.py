@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 from bench.models import vsa
 from procedures.reporting import ReportSection, ReportTable
 from procedures.vsa.deformation import DeformationResult
+from procedures.vsa.spring_fit import SpringFit
 
 _PLOT_STRIDE = 10  # every 10th filtered sample (100 Hz at 1 kHz) is plotted
 
@@ -67,15 +68,17 @@ def stiffness_range_figure(result: DeformationResult, nominal: vsa.VsaParams) ->
     return figure
 
 
-def fit_table(result: DeformationResult) -> ReportTable:
-    """Fitted spring parameters with their 95 % intervals and the nominal start."""
-    fit = result.fit
-    rows = tuple(zip(fit.names, fit.values, fit.ci95_low, fit.ci95_high, fit.start,
-                     strict=True))
-    caption = (f"{fit.spring_kind} spring model fitted to {fit.samples} samples: residual RMS "
-               f"{fit.residual_rms_nm:.3g} N m, {fit.nfev} evaluations ({fit.message})")
-    return ReportTable(("parameter", "fitted", "95 % low", "95 % high", "start"), rows,
-                       caption)
+def fit_table(fit: SpringFit, caption: str) -> ReportTable:
+    """Fitted parameters with their 95 % half intervals (absolute and relative), the start."""
+    rows = tuple((name, value, 0.5 * (high - low) if high > low else "fixed",
+                  f"{50.0 * (high - low) / abs(value):.2g} %" if value and high > low else "–",
+                  start)
+                 for name, value, low, high, start in zip(fit.names, fit.values, fit.ci95_low,
+                                                          fit.ci95_high, fit.start,
+                                                          strict=True))
+    return ReportTable(("parameter", "fitted", "± 95 %", "± 95 % (rel.)", "start"), rows,
+                       f"{caption}: {fit.samples} samples, residual RMS "
+                       f"{fit.residual_rms_nm:.3g} N m, {fit.nfev} evaluations")
 
 
 def unloaded_table(result: DeformationResult, nominal: vsa.VsaParams) -> ReportTable:
@@ -106,5 +109,7 @@ def deformation_sections(result: DeformationResult) -> tuple[ReportSection, ...]
         ReportSection("Spring-model fit", text=(
             f"Preset repeatability over {rep.samples} samples: max "
             f"{100 * rep.max_relative_error:.3g} %, mean {100 * rep.mean_relative_error:.3g} % "
-            "of the rated preset."), tables=(fit_table(result),)),
+            "of the rated preset."),
+            tables=(fit_table(result.fit, f"{result.fit.spring_kind} spring model fitted to "
+                                          "the sweeps"),)),
     )

@@ -8,16 +8,18 @@ target motor 2 brakes at maximum activation until it stops, then its loop holds 
 
 Settling time T_sigma: from the first cycle of maximum activation until q2 first enters the
 band |q2 - target| <= band, band = `band_fraction` of the transfer (default 0.1 %: 0.15 rad
-of the 150 rad rated transfer, where the unloaded stiffness is within 0.01 % of its minimum),
-interpolated between cycles. This is the paper's definition: braking starts on arrival, and
-the braking overshoot runs on where the stiffness is flat (reported, with the link's largest
-excursion). Stiffness velocity: (sigma-bar_M - sigma_min) / T_sigma with the unloaded
+of the 150 rad rated transfer, where the nominal unloaded stiffness is within 0.0002 % of its
+minimum), interpolated between cycles. This is the paper's definition: braking starts on
+arrival, and the braking overshoot (about 10 rad of q2 on the nominal actuator) runs on where
+the stiffness is flat (within 1 % of the minimum there); the overshoot and the link's largest
+excursion are reported. Stiffness velocity: (sigma-bar_M - sigma_min) / T_sigma with the unloaded
 stiffnesses at the two presets: from a torque-deformation run, or probed here with a small
 torque cycle at each and the spring model fitted to both (procedures.vsa.spring_fit).
 
 And back: from preset 0 motor 2 runs at maximum activation towards the start preset and brakes
-where the remaining travel equals its braking distance (nominal rotor inertia, drive limit),
-so it stops short of the rated preset and the springs' toggle; its loop finishes the move.
+where the remaining travel equals its braking distance (nominal rotor inertia, 80 % of the
+nominal braking torque), so it stops short of the rated preset and the springs' toggle; its
+loop finishes the move.
 The return time (to the band) is reported.
 """
 
@@ -38,6 +40,10 @@ from procedures.vsa.dynamics import filter_sweep
 from procedures.vsa.paths import Compensation
 from procedures.vsa.setup import ActuatorParameters
 from procedures.vsa.spring_fit import SpringFit, fit_sweeps
+
+BRAKE_MARGIN = 0.8
+"""Fraction of the nominal braking torque (the smaller of the drive's limit and the nominal
+motor's) the early braking counts on, so that it stops short rather than beyond."""
 
 
 class SettlingSchedule(ProcedureParameters):
@@ -158,7 +164,8 @@ class _Transfer:
         limit = a.max_torque_nm[1]
         th2 = th2_previous = a.th2_rad
         sign = math.copysign(1.0, target_rad - th2)
-        deceleration = limit / a.model.motor2.rotor_inertia_kg_m2 / stage  # th2, rad/s^2
+        braking_nm = BRAKE_MARGIN * min(limit, a.model.motor2.max_torque_nm)
+        deceleration = braking_nm / a.model.motor2.rotor_inertia_kg_m2 / stage  # th2, rad/s^2
         start = a.ctx.time_s
         entry = math.nan
         braking = False

@@ -54,6 +54,14 @@ class ActuatorParameters(ProcedureParameters):
                        bar_mass_kg=self.bar_mass_kg, bar_length_m=self.bar_length_m)
         return LinkLoadModel(load, self.hub_inertia_kg_m2, mass_hung)
 
+    def check_within_load(self, torque_nm: float, name: str) -> None:
+        """ValueError unless a sweep amplitude `torque_nm` (N m) stays below the gravity
+        moment of the test load (the link cannot be loaded beyond it)."""
+        moment = self.link_load().load.gravity_moment_nm()
+        if not torque_nm < moment:
+            raise ValueError(f"{name} {torque_nm:g} N m must be below the test load's "
+                             f"{moment:.4g} N m (test mass x arm x g, and the bar)")
+
     def analysis_filter(self, cycle_period_s: float) -> GaussianFilter:
         """The analysis filter at the bench's cycle period (s)."""
         return GaussianFilter(self.filter_width_s, cycle_period_s)

@@ -8,8 +8,12 @@ torque scale and rate, the travel kept nominal), plus one nuisance parameter of 
   balance of procedures.vsa.dynamics, L(load_torque(th1, th2, q)) + c_d L(q') - (L(G) -
   J L(q'')), taken every `stride` samples (about one filter width apart, so that neighbouring
   residuals are nearly independent);
-- `fit_clamped`, the clamp test's torque ramp (static, link clamped): the angle q_c at which
-  the clamp holds the link, residuals -load_torque(th1, th2, q_c) - T with T the clamp sensor.
+- `fit_clamped`, the clamp test's torque ramp (static, link clamped, one preset): only the
+  element's torque scale is free with it (one preset's ramp cannot tell the four-bar's crank
+  and rocker ratios from its torsion rate: the shape comes from a sweeps fit), and the angle
+  q_c at which the clamp holds the link, residuals -load_torque(th1, th2, q_c) - T with T
+  the clamp sensor. Near the toggle the stiffness depends steeply on where the springs sit,
+  so q_c, some 10 urad, matters.
 
 Both are solved by scipy.optimize.least_squares from a given element (nominal, or an earlier
 fit). The covariance is
@@ -36,6 +40,8 @@ PARAMETERS = {
     "sinh": ("torque_scale_nm", "rate_per_rad"),
 }
 """Fitted spring parameters of each family, named as in [plant.four_bar] / [plant.sinh]."""
+SCALE = {"four_bar": "torsion_rate_nm_per_rad", "sinh": "torque_scale_nm"}
+"""The parameter of each family that scales its torque."""
 _BOUNDS = {
     "four_bar": ((1e-4, 0.02, 0.005), (100.0, 0.995, 0.99)),
     "sinh": ((1e-6, 1.0), (100.0, 1e5)),
@@ -81,21 +87,23 @@ class SpringFit:
         return replace(nominal, spring1=spring, spring2=spring)
 
     def propagate(self, nominal: vsa.VsaParams,
-                  quantity: Callable[[vsa.VsaParams], float]) -> tuple[float, float]:
-        """A quantity of the fitted actuator and its 95 % half interval (delta method,
-        central differences of 1e-4 relative)."""
+                  quantity: Callable[[vsa.VsaParams, float], float]) -> tuple[float, float]:
+        """quantity(fitted actuator, nuisance value) and its 95 % half interval (delta
+        method, central differences of 1e-4 relative, over every fitted parameter)."""
         x = np.array(self.values)
-        value = quantity(self.model(nominal))
+
+        def at(values: np.ndarray) -> float:
+            return quantity(self.model(nominal, values), float(values[-1]))
+
         gradient = np.zeros_like(x)
-        for i in range(len(PARAMETERS[self.spring_kind])):
-            h = 1e-4 * max(abs(x[i]), 1e-12)
+        for i in range(x.size):
+            h = 1e-4 * max(abs(x[i]), 1e-9)
             up, down = x.copy(), x.copy()
             up[i] += h
             down[i] -= h
-            gradient[i] = (quantity(self.model(nominal, up))
-                           - quantity(self.model(nominal, down))) / (2.0 * h)
+            gradient[i] = (at(up) - at(down)) / (2.0 * h)
         variance = float(gradient @ np.array(self.covariance) @ gradient)
-        return value, self.t95 * math.sqrt(max(variance, 0.0))
+        return at(x), self.t95 * math.sqrt(max(variance, 0.0))
 
 
 def make_spring(kind: str, values: np.ndarray, nominal: SpringElement) -> SpringElement:
@@ -108,43 +116,58 @@ def make_spring(kind: str, values: np.ndarray, nominal: SpringElement) -> Spring
 
 
 def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, float],
-         torque: Callable[[vsa.VsaParams, float], np.ndarray], measured: np.ndarray
-         ) -> SpringFit:
-    """Least squares of torque(model, nuisance) - measured over the spring parameters (from
-    those of `nominal`) and the nuisance parameter (name, start, low, high)."""
-    name, start, low_n, high_n = nuisance
-    names = (*PARAMETERS[kind], name)
-    x0 = np.array([*(float(getattr(nominal.spring1, n)) for n in PARAMETERS[kind]), start])
-    low, high = _BOUNDS[kind]
+         torque: Callable[[vsa.VsaParams, float], np.ndarray], measured: np.ndarray,
+         free: tuple[str, ...] | None = None) -> SpringFit:
+    """Least squares of torque(model, nuisance) - measured over the spring parameters `free`
+    (default: all of the family's; the others stay those of `nominal`, from which the free
+    ones start too) and the nuisance parameter (name, start, low, high)."""
+    name, start_n, low_n, high_n = nuisance
+    spring_names = PARAMETERS[kind]
+    free = spring_names if free is None else free
+    index = [spring_names.index(n) for n in free]
+    full0 = np.array([*(float(getattr(nominal.spring1, n)) for n in spring_names), start_n])
+    low, high = (np.array([bounds[i] for i in index]) for bounds in _BOUNDS[kind])
+
+    def full(x: np.ndarray) -> np.ndarray:
+        values = full0.copy()
+        values[index] = x[:-1]
+        values[-1] = x[-1]
+        return values
 
     def residuals(x: np.ndarray) -> np.ndarray:
+        values = full(x)
         try:
-            spring = make_spring(kind, x[:-1], nominal.spring1)
+            spring = make_spring(kind, values[:-1], nominal.spring1)
         except ValueError:
             return np.full(measured.shape, _PENALTY_NM)
         model = replace(nominal, spring1=spring, spring2=spring)
         with np.errstate(invalid="ignore", over="ignore"):
-            value = torque(model, float(x[-1]))
+            value = torque(model, float(values[-1]))
         return np.nan_to_num(value - measured, nan=_PENALTY_NM, posinf=_PENALTY_NM,
                              neginf=-_PENALTY_NM)
 
+    x0 = np.array([*full0[index], start_n])
     solution = least_squares(residuals, x0, bounds=((*low, low_n), (*high, high_n)),
                              x_scale="jac", xtol=1e-12, ftol=1e-12)
     dof = max(1, measured.size - x0.size)
     variance = float(solution.fun @ solution.fun) / dof
+    fitted = [*index, len(spring_names)]  # rows of the free parameters in `names` order
+    covariance = np.zeros((full0.size, full0.size))
     try:
-        covariance = variance * np.linalg.inv(solution.jac.T @ solution.jac)
+        covariance[np.ix_(fitted, fitted)] = variance * np.linalg.inv(
+            solution.jac.T @ solution.jac)
     except np.linalg.LinAlgError:
-        covariance = np.full((x0.size, x0.size), math.nan)
+        covariance[np.ix_(fitted, fitted)] = math.nan
     stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     t95 = float(stats.t.ppf(0.975, dof))
     half = t95 * stderr
-    x = solution.x
+    x = full(solution.x)
     return SpringFit(
-        spring_kind=kind, names=names, values=tuple(x.tolist()), stderr=tuple(stderr.tolist()),
+        spring_kind=kind, names=(*spring_names, name), values=tuple(x.tolist()),
+        stderr=tuple(stderr.tolist()),
         covariance=tuple(tuple(row) for row in covariance.tolist()), t95=t95,
         ci95_low=tuple((x - half).tolist()), ci95_high=tuple((x + half).tolist()),
-        start=tuple(x0.tolist()), residual_rms_nm=math.sqrt(float(np.mean(solution.fun**2))),
+        start=tuple(full0.tolist()), residual_rms_nm=math.sqrt(float(np.mean(solution.fun**2))),
         samples=int(measured.size), dof=dof, nfev=int(solution.nfev),
         status=int(solution.status), message=str(solution.message))
 
@@ -165,10 +188,11 @@ def fit_sweeps(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, nominal: v
 
 def fit_clamped(th1_rad: np.ndarray, th2_rad: np.ndarray, sensor_nm: np.ndarray,
                 start: vsa.VsaParams, kind: str) -> SpringFit:
-    """Fit the spring family `kind` and the clamped link angle to a clamp ramp: motor angles
-    (rad, after the stage) and the clamp sensor's torque (N m) (module docstring), starting
-    from the springs of `start`."""
+    """Fit the scale of the spring family `kind` (SCALE) and the clamped link angle to a
+    clamp ramp: motor angles (rad, after the stage) and the clamp sensor's torque (N m)
+    (module docstring); the element's shape stays that of `start`."""
     def torque(model: vsa.VsaParams, clamp_rad: float) -> np.ndarray:
         return -vsa.load_torque(model, th1_rad, th2_rad, clamp_rad)
 
-    return _fit(kind, start, ("clamp_angle_rad", 0.0, -0.1, 0.1), torque, sensor_nm)
+    return _fit(kind, start, ("clamp_angle_rad", 0.0, -0.1, 0.1), torque, sensor_nm,
+                free=(SCALE[kind],))

@@ -15,7 +15,13 @@ MODULES = ["bench.busspec", "bench.cli", "bench.clock", "bench.config", "bench.c
            "procedures.stiffness_modulation", "procedures.circle_tracking",
            *(f"procedures.cable.{name}" for name in (
                "rig", "guard", "monitor", "calibration", "parameters", "spring_fit",
-               "perturbation", "tracking", "figures"))]
+               "perturbation", "tracking", "figures")),
+           "bench.vsa_hd", "procedures.torque_deformation", "procedures.stiffness_settling",
+           "procedures.vsa_datasheet",
+           *(f"procedures.vsa.{name}" for name in (
+               "actuator", "position_loop", "paths", "dynamics", "stiffness", "spring_fit",
+               "setup", "deformation", "settling", "limits", "table_i", "report_deformation",
+               "report_settling", "report_datasheet"))]
 
 
 def public_members(module: object) -> list[tuple[str, object]]:

@@ -42,7 +42,8 @@ def test_nodes_as_built() -> None:
 
 
 class _LinkMove(Procedure):
-    """Move the link to 0.5 rad under the position loop and report what the encoder says."""
+    """Move the link to 0.5 rad under the position loop, clamp it there (so it stays through
+    the teardown, where the plant's truth is taken) and keep what the encoder says."""
 
     name = "test-vsa-link-move"
     description = "test probe"
@@ -53,7 +54,9 @@ class _LinkMove(Procedure):
     def run(self, ctx: RunContext) -> None:
         actuator = start_actuator(ctx, ctx.params)
         actuator.move_link(0.5, 1.0, ctx.params.link_load().load, mass_hung=True)
-        actuator.wait(2.0)
+        actuator.wait(1.5)
+        ctx.prompt("clamp_output", "clamp the output")
+        actuator.wait(0.1)
         _LinkMove.encoder_rad = actuator.link_rad
 
 
@@ -66,7 +69,7 @@ def test_output_encoder_reads_the_link_through_the_bus(monkeypatch: pytest.Monke
     truth = json.loads((folder.path / "results.json").read_text())["sim_truth"]
     assert _LinkMove.encoder_rad == pytest.approx(truth["link_rad"],
                                                   abs=truth["output_encoder_rad_per_count"])
-    assert _LinkMove.encoder_rad == pytest.approx(0.5, abs=0.01)  # the nominal plan's aim
+    assert _LinkMove.encoder_rad == pytest.approx(0.5, abs=0.02)  # the plan's aim, as it swings
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")  # python-control's margin fallback
