@@ -13,10 +13,12 @@ from importlib.metadata import version
 from pathlib import Path
 from typing import NoReturn
 
+from pydantic import BaseModel
+
 from bench import index
 from bench.record import Outcome
 from bench.session import ABORTS, BAD_INPUT, RunRequest, run_procedure, serve_sim
-from procedures.registry import PROCEDURES
+from procedures.registry import PROCEDURES, get_procedure
 
 EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
 EXIT_CODES = {Outcome.PASS: EXIT_PASS, Outcome.FAIL: EXIT_FAIL, Outcome.ABORTED: EXIT_ABORTED}
@@ -48,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
                         version=f"bench (stiffbench) {version('stiffbench')}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     commands.add_parser("list", help="list procedures with description and default bench")
+    show = commands.add_parser("show", help="a procedure's parameters and measurements")
+    show.add_argument("procedure", help="procedure name (see `bench list`)")
     sim = commands.add_parser("sim", help="serve a simulated bench's devices on a bus")
     sim.add_argument("bench", help="bench name, e.g. single-drive")
     sim.add_argument("--bus", required=True, help="bus spec, e.g. remote:ws://127.0.0.1:54701/")
@@ -66,6 +70,37 @@ def _list() -> int:
     width = max(len(name) for name in PROCEDURES)
     for name, cls in PROCEDURES.items():
         print(f"{name:<{width}}  [{cls.default_bench}]  {cls.description}")
+    return EXIT_PASS
+
+
+_BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def _parameter_lines(model: type[BaseModel], prefix: str = "") -> list[str]:
+    """One line per parameter of `model` (nested models flattened to dotted keys)."""
+    lines = []
+    for name, field in model.model_fields.items():
+        default = field.get_default(call_default_factory=True)
+        if isinstance(default, BaseModel):
+            lines += _parameter_lines(type(default), f"{prefix}{name}.")
+            continue
+        bounds = [f"{symbol} {getattr(m, key)}" for m in field.metadata
+                  for key, symbol in _BOUNDS.items() if hasattr(m, key)]
+        lines.append(f"  {prefix}{name} = {default!r}"
+                     + (f"  ({', '.join(bounds)})" if bounds else "")
+                     + (f"  {field.description}" if field.description else ""))
+    return lines
+
+
+def _show(name: str) -> int:
+    cls = get_procedure(name)
+    print(f"{cls.name}: {cls.description}\ndefault bench: {cls.default_bench}\n"
+          f"\nparameters (--set procedure.KEY=VALUE):")
+    print("\n".join(_parameter_lines(cls.parameters)))
+    print("\nmeasurements (unit) [low, high]:")
+    for m in cls.measurements:
+        limits = f"[{'' if m.low is None else m.low}, {'' if m.high is None else m.high}]"
+        print(f"  {m.name} ({m.unit or '-'}) {limits}  {m.description}")
     return EXIT_PASS
 
 
@@ -97,6 +132,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "list":
             return _list()
+        if args.command == "show":
+            return _show(args.procedure)
         if args.command == "runs":
             return _runs(args.out)
         if args.command == "sim":

@@ -60,3 +60,17 @@ def test_bad_config_file_value(capsys: pytest.CaptureFixture[str], tmp_path: Pat
     code, _, err = run_cli(capsys, "run", "drive-check", "--config", str(config),
                            "--out", str(tmp_path / "runs"))
     assert code == 2 and err == "bench: error: 'procedure.cst_torque_nm' = 50.0: must be <= 10.0\n"
+
+
+def test_show_lists_parameters_with_bounds_and_measurements_with_units(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["show", "drive-check"]) == 0
+    out = capsys.readouterr().out
+    assert "default bench: single-drive" in out
+    assert "  csp_move_rad = 1.0  (> 0, <= 100)" in out
+    assert "  max_following_error_rad (rad) [, 0.05]" in out
+
+
+def test_show_names_an_unknown_procedure(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["show", "nope"]) == 2
+    assert capsys.readouterr().err.startswith("bench: error: unknown procedure 'nope'")
