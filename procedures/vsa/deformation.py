@@ -98,22 +98,41 @@ def run_sweep(actuator: VsaActuator, params: ActuatorParameters, preset_rad: flo
     return np.array(trace)
 
 
+@dataclass(frozen=True)
+class PresetVisit:
+    """How a sweep reaches its preset and cycles the link there: preset pace (rad/s) and
+    shortest move (s), settling wait (s), torque amplitude (N m), motor and link paces (rad/s)."""
+
+    preset_pace_rad_s: float
+    preset_move_min_s: float
+    settle_s: float
+    amplitude_nm: float
+    motor_pace_rad_s: float
+    link_pace_rad_s: float
+
+    def sweep(self, actuator: VsaActuator, params: ActuatorParameters, preset_rad: float,
+              visit: int) -> Sweep:
+        """Move to `preset_rad`, settle, run one torque cycle; the sweep as visit `visit`."""
+        actuator.move_preset(preset_rad, self.preset_pace_rad_s, self.preset_move_min_s)
+        actuator.wait(self.settle_s)
+        return Sweep(preset_rad, visit, run_sweep(actuator, params, preset_rad, self.amplitude_nm,
+                                                  self.motor_pace_rad_s, self.link_pace_rad_s))
+
+
 def run_schedule(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
                  schedule: SweepSchedule, progress: tuple[float, float] = (0.0, 1.0)
                  ) -> list[Sweep]:
     """Run the schedule (module docstring); progress spans the fractions `progress`."""
     visits = schedule.visits(actuator.model.preset_max_rad)
+    visit = PresetVisit(schedule.preset_pace_rad_s, schedule.preset_move_min_s,
+                        schedule.settle_s, schedule.torque_amplitude_nm,
+                        schedule.motor_pace_rad_s, schedule.link_pace_rad_s)
     sweeps = []
     for n, preset in enumerate(visits):
         low, high = progress
         ctx.progress(low + (high - low) * n / len(visits),
                      f"torque-deformation at q2 = {preset:.4g} rad ({n + 1}/{len(visits)})")
-        actuator.move_preset(preset, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
-        actuator.wait(schedule.settle_s)
-        sweeps.append(Sweep(preset, n, run_sweep(actuator, params, preset,
-                                                 schedule.torque_amplitude_nm,
-                                                 schedule.motor_pace_rad_s,
-                                                 schedule.link_pace_rad_s)))
+        sweeps.append(visit.sweep(actuator, params, preset, n))
     return sweeps
 
 

@@ -35,7 +35,7 @@ from bench.models import vsa
 from drivers.errors import BusTimeout
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import Phase, VsaActuator
-from procedures.vsa.deformation import Sweep, run_sweep
+from procedures.vsa.deformation import PresetVisit, Sweep
 from procedures.vsa.dynamics import filter_sweep
 from procedures.vsa.paths import Compensation
 from procedures.vsa.setup import ActuatorParameters
@@ -200,15 +200,10 @@ class _Transfer:
 def probe(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
           schedule: SettlingSchedule, presets_rad: tuple[float, ...]) -> list[Sweep]:
     """One small torque cycle at each preset (rad), for the unloaded stiffnesses."""
-    sweeps = []
-    for n, preset in enumerate(presets_rad):
-        actuator.move_preset(preset, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
-        actuator.wait(schedule.hold_s)
-        sweeps.append(Sweep(preset, n, run_sweep(actuator, params, preset,
-                                                 schedule.probe_torque_nm,
-                                                 schedule.probe_motor_pace_rad_s,
-                                                 schedule.probe_link_pace_rad_s)))
-    return sweeps
+    visit = PresetVisit(schedule.preset_pace_rad_s, schedule.preset_move_min_s,
+                        schedule.hold_s, schedule.probe_torque_nm,
+                        schedule.probe_motor_pace_rad_s, schedule.probe_link_pace_rad_s)
+    return [visit.sweep(actuator, params, preset, n) for n, preset in enumerate(presets_rad)]
 
 
 def probed_unloaded(sweeps: list[Sweep], params: ActuatorParameters, cycle_period_s: float
