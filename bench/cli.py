@@ -7,6 +7,7 @@ interrupt). Every error is one line on stderr naming the problem, never a traceb
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from importlib.metadata import version
@@ -141,6 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                       bus=args.bus, seed=args.seed, realtime=args.realtime, ready=sys.stdout)
             return EXIT_PASS
         return _run(args)
+    except BrokenPipeError:  # output cut short by `head` or a pager: not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_PASS
     except (*BAD_INPUT, OSError) as error:
         print(f"bench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
