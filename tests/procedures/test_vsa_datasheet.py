@@ -10,16 +10,18 @@ from __future__ import annotations
 
 import os
 import signal
-import threading
 
 import pytest
 
+from bench.clock import LockstepClock
 from bench.models.vsa import DATASHEET_UNITS
 from procedures.vsa.spring_fit import PARAMETERS
 from procedures.vsa.table_i import TABLE_I
 from protocols.cia402 import State
 
 DISABLED = {State.SWITCH_ON_DISABLED, State.FAULT}
+INTERRUPT_AT_CYCLE = 12_000
+"""Ctrl-C lands 12 simulated s into the datasheet, in the middle of its sweeps."""
 
 
 def assert_follows_truth(run, truth_tolerance: float = 0.05) -> None:
@@ -86,13 +88,18 @@ def test_drive_fault_mid_sweep_aborts_with_both_drives_disabled(run_vsa,
     assert 3_900 <= run.results["cycle_stats"]["count"] <= 5_000
 
 
-def test_interrupt_aborts_with_both_drives_disabled(run_vsa, drive_states_on_bus) -> None:
-    timer = threading.Timer(3.0, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
-    try:  # the extra --set keeps this run apart from the cached default run
-        run = run_vsa("vsa-datasheet", "sim.seed=1")
-    finally:
-        timer.cancel()
+def test_interrupt_aborts_with_both_drives_disabled(run_vsa, drive_states_on_bus,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    cycle = LockstepClock.cycle
+
+    def cycle_then_ctrl_c(clock: LockstepClock) -> None:  # a real SIGINT, mid-run, at the
+        cycle(clock)                                      # same cycle however loaded we are
+        if clock.count == INTERRUPT_AT_CYCLE:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(LockstepClock, "cycle", cycle_then_ctrl_c)
+    # the extra --set keeps this run apart from the cached default run
+    run = run_vsa("vsa-datasheet", "sim.seed=1")
     assert run.code == 3 and run.results["reason"].startswith("interrupted")
     assert set(drive_states_on_bus(run.folder).values()) <= DISABLED
     assert (run.folder / "signals.parquet").stat().st_size > 0
