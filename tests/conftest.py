@@ -1,4 +1,5 @@
-"""Fixtures of the VSA-HD bench and procedure tests: in-process runs and what the bus saw.
+"""Fixtures shared by the tests: fresh virtual CAN channels and bus pairs; and, for the VSA-HD
+bench and procedure tests, in-process runs and what the bus saw.
 
 `run_vsa` runs a procedure of the vsa-hd bench in-process (bench.session.run_procedure) with
 `--set` overrides, once per session for the same arguments (tests that look at one run from
@@ -10,8 +11,10 @@ with a bus monitor would, so the abort tests need no handle on the simulation.
 from __future__ import annotations
 
 import io
+import itertools
 import json
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,3 +110,22 @@ def drive_states_on_bus() -> Callable[[Path], dict[int, State]]:
         return {node: state_from_statusword(word)
                 for node, word in _statuswords(folder / "trace.asc", (1, 2)).items()}
     return states
+
+
+_channels = itertools.count()
+
+
+@pytest.fixture
+def channel() -> str:
+    """A python-can virtual channel name no other test uses."""
+    return f"stiffbench-test-{os.getpid()}-{next(_channels)}"
+
+
+@pytest.fixture
+def bus_pair(channel: str) -> Iterator[tuple[can.BusABC, can.BusABC]]:
+    """(master bus, device bus) on one virtual channel, shut down after the test."""
+    master = can.Bus(interface="virtual", channel=channel)
+    device = can.Bus(interface="virtual", channel=channel)
+    yield master, device
+    master.shutdown()
+    device.shutdown()

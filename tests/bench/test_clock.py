@@ -1,7 +1,5 @@
 """Lock-step and real-time SYNC clocks against a minimal responder on a virtual bus."""
 
-import uuid
-from collections.abc import Iterator
 
 import can
 import pytest
@@ -36,16 +34,6 @@ class Responder:
         return handled
 
 
-@pytest.fixture
-def buses() -> Iterator[tuple[can.BusABC, can.BusABC]]:
-    channel = f"test-clock-{uuid.uuid4().hex}"
-    master = can.Bus(interface="virtual", channel=channel)
-    device = can.Bus(interface="virtual", channel=channel)
-    yield master, device
-    master.shutdown()
-    device.shutdown()
-
-
 class Node:
     """The master's view of the responder: one TPDO per COB-ID, freshness per SYNC."""
 
@@ -71,8 +59,8 @@ def clocked(clock_type: type, master: can.BusABC, responder: Responder, period_s
     return clock_type(network, period_s, [Node(network)])
 
 
-def test_lockstep_advances_exactly_one_period_per_cycle(buses) -> None:
-    master, device = buses
+def test_lockstep_advances_exactly_one_period_per_cycle(bus_pair) -> None:
+    master, device = bus_pair
     responder = Responder(device)
     clock = clocked(LockstepClock, master, responder, 0.002)
     for _ in range(50):
@@ -85,9 +73,9 @@ def test_lockstep_advances_exactly_one_period_per_cycle(buses) -> None:
     assert stats.jitter_p99_us is None and stats.sim_s_per_wall_s > 0
 
 
-def test_lockstep_missing_tpdo_times_out(buses, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_lockstep_missing_tpdo_times_out(bus_pair, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(bench.clock, "LOCKSTEP_TIMEOUT_S", 0.05)
-    master, device = buses
+    master, device = bus_pair
     clock = clocked(LockstepClock, master, Responder(device, frozenset({3})), 0.001)
     clock.cycle()
     clock.cycle()
@@ -95,8 +83,8 @@ def test_lockstep_missing_tpdo_times_out(buses, monkeypatch: pytest.MonkeyPatch)
         clock.cycle()
 
 
-def test_realtime_measures_jitter_and_late_frames(buses) -> None:
-    master, device = buses
+def test_realtime_measures_jitter_and_late_frames(bus_pair) -> None:
+    master, device = bus_pair
     clock = clocked(RealtimeClock, master, Responder(device, frozenset({10})), 0.001)
     for _ in range(200):
         clock.cycle()
@@ -107,9 +95,9 @@ def test_realtime_measures_jitter_and_late_frames(buses) -> None:
     assert 0 <= stats.jitter_p50_us <= stats.jitter_p99_us <= stats.jitter_max_us
 
 
-def test_lockstep_stops_waiting_for_a_node_that_went_silent(buses, monkeypatch) -> None:
+def test_lockstep_stops_waiting_for_a_node_that_went_silent(bus_pair, monkeypatch) -> None:
     monkeypatch.setattr(bench.clock, "LOCKSTEP_TIMEOUT_S", 0.05)
-    master, device = buses
+    master, device = bus_pair
     responder = Responder(device, silent=frozenset(range(3, 100)))
     clock = clocked(LockstepClock, master, responder, 0.001)
     clock.cycle()

@@ -1,31 +1,8 @@
-"""Fixtures for the driver tests: fresh python-can virtual channels, one per test."""
+"""Driver-test fixtures: a minimal lock-step clock over a simulated bench, a sensor plant."""
 
 from __future__ import annotations
 
-import itertools
-import os
-from collections.abc import Iterator
-
-import can
 import pytest
-
-_channels = itertools.count()
-
-
-@pytest.fixture
-def channel() -> str:
-    """A virtual channel name no other test uses."""
-    return f"drivers-test-{os.getpid()}-{next(_channels)}"
-
-
-@pytest.fixture
-def bus_pair(channel: str) -> Iterator[tuple[can.BusABC, can.BusABC]]:
-    """(master bus, device bus) on one virtual channel, shut down after the test."""
-    master = can.Bus(interface="virtual", channel=channel)
-    device = can.Bus(interface="virtual", channel=channel)
-    yield master, device
-    master.shutdown()
-    device.shutdown()
 
 
 class Lockstep:

@@ -6,8 +6,6 @@ handle it (`poll`, one thread pumps both ends) and collects what the devices ans
 
 from __future__ import annotations
 
-import itertools
-import os
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -22,7 +20,6 @@ from protocols import sdo
 from protocols.nmt import NmtCommand, encode_nmt
 from protocols.sdo import SdoKind
 
-_channels = itertools.count()
 REFERENCE_DCF = (Path(__file__).resolve().parents[3].parent / "shared" / "reference" / "epos4"
                  / "epos4_50_15_node1.dcf")
 """maxon's DCF of a real EPOS4 50/15, in the `shared/` folder beside the repository."""
@@ -123,12 +120,6 @@ def reference_dcf() -> Path:
     if not REFERENCE_DCF.exists():
         pytest.skip(f"reference DCF not found at {REFERENCE_DCF}")
     return REFERENCE_DCF
-
-
-@pytest.fixture
-def channel() -> str:
-    """A virtual channel name no other test uses."""
-    return f"sim-test-{os.getpid()}-{next(_channels)}"
 
 
 @pytest.fixture
