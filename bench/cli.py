@@ -17,7 +17,7 @@ from typing import NoReturn
 from pydantic import BaseModel
 
 from bench import index
-from bench.record import Outcome
+from bench.run_record import Outcome
 from bench.session import ABORTS, BAD_INPUT, RunRequest, run_procedure, serve_sim
 from procedures.registry import PROCEDURES, get_procedure
 

@@ -19,9 +19,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from bench.busspec import DEFAULT_BITRATE
 from bench.literal import parse_literal
-from bench.sim.faults import FaultKind
-from bench.sim.plant import GENERIC_ERROR
 from bench.tomlwrite import dumps
+from protocols.emcy import GENERIC_ERROR
+from sim.faults import FaultKind
 
 SECTIONS = ("bench", "nodes", "plant", "procedure", "sim")
 
@@ -50,7 +50,7 @@ class BenchSection(StrictModel):
 
 
 class FaultConfig(StrictModel):
-    """One fault the simulated bench injects (bench.sim.faults), for tests of the abort paths."""
+    """One fault the simulated bench injects (sim.faults), for tests of the abort paths."""
 
     kind: FaultKind
     node_id: int = Field(ge=1, le=127)

@@ -10,8 +10,8 @@ from typing import Any
 from bench.clock import Clock
 from bench.operator import Operator
 from bench.progress import ProgressBar
-from bench.record import MeasurementResult, RunRecord, jsonable
-from bench.recorder import SignalRecorder
+from bench.run_record import MeasurementResult, RunRecord, jsonable
+from bench.signal_recorder import SignalRecorder
 from procedures.base import Procedure
 
 log = logging.getLogger(__name__)

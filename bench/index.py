@@ -6,7 +6,7 @@ import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 
-from bench.record import RunRecord
+from bench.run_record import RunRecord
 
 INDEX_NAME = "index.sqlite"
 

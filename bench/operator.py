@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Protocol, TextIO
 
-from bench.sim.plant import Plant
+from sim.plant import Plant
 
 
 class OperatorError(RuntimeError):

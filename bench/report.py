@@ -18,7 +18,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from bench.record import RunRecord, jsonable
+from bench.run_record import RunRecord, jsonable
 from procedures.base import Procedure
 from procedures.reporting import ReportSection, ReportTable
 

@@ -23,6 +23,7 @@ from typing import Any, TextIO
 import can
 
 from bench import index
+from bench.benches.registry import BenchDefinition, SimulatedBench, get_bench
 from bench.busspec import BusOpenError, BusSpecError, open_bus, parse_bus_spec
 from bench.clock import Clock, LockstepClock, RealtimeClock
 from bench.config import (
@@ -37,21 +38,20 @@ from bench.config import (
     validate_nodes,
 )
 from bench.context import BenchContext
-from bench.nodes import NODE_MODELS, build_nodes
+from bench.node_kinds import NODE_MODELS, build_nodes
 from bench.operator import OperatorError, SimulatedOperator, TerminalOperator
 from bench.progress import ProgressBar
-from bench.record import RunRecord
-from bench.recorder import SignalRecorder
-from bench.registry import BenchDefinition, SimulatedBench, get_bench
 from bench.report import write_report
-from bench.runfolder import RunFolder
-from bench.sim.plant import PlantLimitError
+from bench.run_folder import RunFolder
+from bench.run_record import RunRecord
+from bench.signal_recorder import SignalRecorder
 from bench.trace import TraceWriter
 from drivers.errors import CanopenError
 from drivers.network import MasterNetwork
 from procedures.base import Procedure, ProcedureAbortError
 from procedures.registry import UnknownProcedureError, get_procedure
 from protocols.busload import BusOverload
+from sim.plant import PlantLimitError
 
 log = logging.getLogger(__name__)
 

@@ -17,10 +17,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from bench.models.cable_robot import CableRobotParams, equilibrium, l1_for_extensions
-from procedures.planning.objectives import MaxStiffness
-from procedures.planning.paths import circle_path
-from procedures.planning.trajectory import plan_raw, plan_soft, plan_velocity_limited
+from models.cable_robot import CableRobotParams, equilibrium, l1_for_extensions
+from models.planning.objectives import MaxStiffness
+from models.planning.paths import circle_path
+from models.planning.trajectory import plan_raw, plan_soft, plan_velocity_limited
 
 PARAMS = CableRobotParams()
 N_POSES = 10_000

@@ -3,7 +3,7 @@
 The peer's scenario on StiffBench's own stack: 3 EPOS4 drives (nodes 1-3) in CST on free
 motors (rotor 1e-5 kg m^2, viscous 1e-5 N m s/rad, no Coulomb friction), a PD law on the master
 per drive, a setpoint square wave of +-0.5/1.0/1.5 rad switching every 0.5 simulated s, 1 kHz.
-The simulated devices (bench.sim) and the master (drivers) share one python-can `virtual`
+The simulated devices (sim) and the master (drivers) share one python-can `virtual`
 channel and ONE thread: the master's network pumps the simulated bench whenever its own queue
 is empty. Per cycle: SYNC, 6 TPDOs (TPDO1 statusword+position+torque, TPDO2 velocity), 3 RPDOs
 (controlword+target torque+target position) — the same 10 frames as the peer (DLCs 0/8/4/8
@@ -18,14 +18,14 @@ from __future__ import annotations
 import can
 
 from bench.clock import LockstepClock
-from bench.sim.epos_drive import EposDrive as VirtualEposDrive
-from bench.sim.free_motor import FreeMotorParams, FreeMotorPlant
-from bench.sim.simbench import SimBench
 from drivers.epos import DriveConfig, DriveLimits, EposDrive
 from drivers.network import MasterNetwork
 from protocols.cia402 import Mode, State
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.units import DriveUnits
+from sim.epos.drive import EposDrive as VirtualEposDrive
+from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
+from sim.simbench import SimBench
 
 NODE_IDS = (1, 2, 3)
 CYCLE_PERIOD_S = 1e-3

@@ -6,9 +6,9 @@ import math
 
 from canopen.objectdictionary import ObjectDictionary
 
+from drivers.canopen_node import NodeConfig
 from drivers.network import MasterNetwork
-from drivers.node import NodeConfig
-from drivers.sensor import SyncSensor
+from drivers.sync_sensor import SyncSensor
 from protocols.datatypes import UNSIGNED32
 from protocols.od import find_variable
 

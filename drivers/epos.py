@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 from canopen.objectdictionary import ObjectDictionary
 
+from drivers.canopen_node import CanopenNode, NodeConfig
 from drivers.errors import BusTimeout, DeviceFaultError, HomingError, SafetyLimitError
 from drivers.network import MasterNetwork
-from drivers.node import CanopenNode, NodeConfig
 from drivers.pdo_config import PdoKind
 from protocols.cia402 import (
     Controlword,

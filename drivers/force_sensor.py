@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from canopen.objectdictionary import ObjectDictionary
 
+from drivers.canopen_node import NodeConfig
 from drivers.network import MasterNetwork
-from drivers.node import NodeConfig
-from drivers.sensor import SyncSensor
+from drivers.sync_sensor import SyncSensor
 from protocols.datatypes import FLOAT_TYPES
 from protocols.od import has_object
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from drivers.canopen_node import CanopenNode
 from drivers.encoder import Encoder
 from drivers.epos import EposDrive
 from drivers.force_sensor import ForceSensor
-from drivers.node import CanopenNode
 from drivers.slider import SliderAxis
 
 DRIVER_CLASSES: dict[str, type[CanopenNode]] = {

@@ -15,7 +15,9 @@ from protocols.tracking import TrackerSample
 class Tracker(Protocol):
     """A source of tracker samples; `poll` returns the newest one."""
 
-    def poll(self) -> TrackerSample: ...
+    def poll(self) -> TrackerSample:
+        """The newest sample (pose in m, its time in s, and whether the marker was seen)."""
+        ...
 
 
 @dataclass

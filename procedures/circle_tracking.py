@@ -1,7 +1,7 @@
 """circle-tracking: soft against stiffness-maximising slider trajectories on a circle.
 
 The paper's task (Sec. IV): a circle of `radius_mm` about `centre_mm`, counter-clockwise from
-its leftmost point, `n_points` poses one every `dt_s`. Two plans (procedures.planning): the
+its leftmost point, `n_points` poses one every `dt_s`. Two plans (models.planning): the
 soft one (base held at mid-travel, least tension with every spring extended by
 `soft_extension_mm`) and the stiff one (maximum stiffness, eq. 10, warm-started point by point
 under the slider speed limit `max_speed_mm_s` of eq. 11 and optionally an acceleration limit);
@@ -22,21 +22,21 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field
 
-from bench.models.cable_robot import CableRobotParams
-from procedures.base import Measurement, Procedure, ProcedureAbortError, RunContext
-from procedures.cable import figures
-from procedures.cable.parameters import CablePlanningParameters
-from procedures.cable.rig import SLIDER_NODES, CableRig, FollowRecord
-from procedures.cable.tracking import TrackingErrors, tracking_errors
-from procedures.planning.objectives import MaxStiffness
-from procedures.planning.paths import circle_path
-from procedures.planning.trajectory import (
+from models.cable_robot import CableRobotParams
+from models.planning.objectives import MaxStiffness
+from models.planning.paths import circle_path
+from models.planning.trajectory import (
     InfeasiblePlanError,
     SliderTrajectory,
     plan_raw,
     plan_soft,
     plan_velocity_limited,
 )
+from procedures.base import Measurement, Procedure, ProcedureAbortError, RunContext
+from procedures.cable import figures
+from procedures.cable.parameters import CablePlanningParameters
+from procedures.cable.rig import SLIDER_NODES, CableRig, FollowRecord
+from procedures.cable.tracking import TrackingErrors, tracking_errors
 from procedures.reporting import ReportSection, ReportTable
 
 TRAJECTORY_FILE = "planned_trajectories.csv"

@@ -16,8 +16,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from pydantic import Field
 
+from models.fits import fit_line
 from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
-from procedures.fits import fit_line
 from procedures.reporting import ReportSection
 from protocols.cia402 import Mode, State
 

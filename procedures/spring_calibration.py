@@ -21,7 +21,7 @@ from typing import Self
 import numpy as np
 from pydantic import Field, model_validator
 
-from bench.models.cable_robot import CableRobotParams, cable_lengths, l1_for_extensions
+from models.cable_robot import CableRobotParams, cable_lengths, l1_for_extensions
 from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
 from procedures.cable import figures
 from procedures.cable.calibration import FILENAME, CalibratedSprings

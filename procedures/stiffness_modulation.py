@@ -24,7 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field
 
-from bench.models.cable_robot import CableRobotParams, pulling_map
+from models.cable_robot import CableRobotParams, pulling_map
+from models.planning.config_optimiser import (
+    ConfigurationResult,
+    InfeasiblePoseError,
+    Mode,
+    optimise_configuration,
+)
+from models.planning.objectives import Direction, Isotropy, MaxStiffness, Objective
 from procedures.base import Measurement, Procedure, ProcedureAbortError, RunContext
 from procedures.cable import figures
 from procedures.cable.parameters import CablePlanningParameters
@@ -35,13 +42,6 @@ from procedures.cable.perturbation import (
     perturbation_directions,
 )
 from procedures.cable.rig import CableRig
-from procedures.planning.config_optimiser import (
-    ConfigurationResult,
-    InfeasiblePoseError,
-    Mode,
-    optimise_configuration,
-)
-from procedures.planning.objectives import Direction, Isotropy, MaxStiffness, Objective
 from procedures.reporting import ReportSection, ReportTable
 
 log = logging.getLogger(__name__)

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from enum import IntFlag
 
 NO_ERROR = 0x0000
+GENERIC_ERROR = 0x1000
+"""The EMCY code of an error nothing more specific names (a plant limit, a fault injected)."""
 VENDOR_SIZE = 5  # manufacturer-specific bytes 3..7
 
 _FRAME = struct.Struct("<HB5s")

@@ -5,8 +5,16 @@ from pathlib import Path
 import canopen
 from canopen.objectdictionary import ObjectDictionary, ODArray, ODRecord, ODVariable
 
-# The EPOS4-style EDS shipped with StiffBench (its header comment says how it was made).
-EPOS4_EDS_PATH = Path(__file__).resolve().parent / "data" / "epos4_bench.eds"
+from protocols import datatypes
+from protocols.objects import AI_PROCESS_VALUE, POSITION_VALUE
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+EPOS4_EDS_PATH = DATA_DIR / "epos4_bench.eds"
+"""The EPOS4-style EDS shipped with StiffBench (its header comment says how it was made)."""
+ENCODER_EDS_PATH = DATA_DIR / "cia406_encoder.eds"
+"""The CiA 406 encoder's EDS."""
+FORCE_SENSOR_EDS_PATH = DATA_DIR / "cia404_force_sensor.eds"
+"""The CiA 404 measuring amplifier's EDS."""
 
 
 def load_od(path: str | Path, node_id: int) -> ObjectDictionary:
@@ -32,3 +40,31 @@ def has_object(od: ObjectDictionary, index: int, sub: int = 0) -> bool:
 def initial_value(var: ODVariable) -> int | float | str | bytes | None:
     """Value a device starts with: the DCF's ParameterValue if given, else the DefaultValue."""
     return var.default if var.value is None else var.value
+
+
+def _retyped(path: str | Path, node_id: int, index: int, sub: int,
+             data_type: int) -> ObjectDictionary:
+    """The parsed EDS with the process value at index:sub typed `data_type`."""
+    od = load_od(path, node_id)
+    var = find_variable(od, index, sub)
+    if var is None:
+        raise ValueError(f"{path}: no process value object 0x{index:04X}:{sub:02X}")
+    var.data_type = data_type
+    return od
+
+
+def encoder_dictionary(node_id: int, *, signed: bool = False,
+                       od_path: str | Path = ENCODER_EDS_PATH) -> ObjectDictionary:
+    """The encoder's dictionary with 0x6004 UNSIGNED32, or INTEGER32 when `signed`; the
+    master should load it the same way."""
+    return _retyped(od_path, node_id, POSITION_VALUE, 0,
+                    datatypes.INTEGER32 if signed else datatypes.UNSIGNED32)
+
+
+def force_sensor_dictionary(node_id: int, *, integer: bool = False,
+                            od_path: str | Path = FORCE_SENSOR_EDS_PATH
+                            ) -> ObjectDictionary:
+    """The force sensor's dictionary with 0x6130:01 REAL32, or INTEGER32 when `integer`; the
+    master should load it the same way."""
+    return _retyped(od_path, node_id, *AI_PROCESS_VALUE,
+                    datatypes.INTEGER32 if integer else datatypes.REAL32)

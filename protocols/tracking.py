@@ -1,7 +1,7 @@
 """The sample a motion-capture tracker (OptiTrack-like) delivers: the planar pose of a marker.
 
 A tracker is not a CAN node; its sample is the one record both sides share: the simulated
-source (bench/sim) produces it, the driver interface (drivers/tracker.py) hands it on.
+source (sim) produces it, the driver interface (drivers/tracker.py) hands it on.
 """
 
 from __future__ import annotations

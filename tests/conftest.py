@@ -27,6 +27,9 @@ from protocols.cia402 import State, state_from_statusword
 from protocols.sdo import SdoKind, decode_sdo
 
 STATUSWORD = 0x6041
+REFERENCE_DCF = (Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "epos4"
+                 / "epos4_50_15_node1.dcf")
+"""maxon's DCF of a real EPOS4 50/15, in the `shared/` folder beside the repository."""
 SHORT_DATASHEET = (
     "procedure.torque_deformation.preset_fractions=[0.0, 0.9, 1.0]",
     "procedure.torque_deformation.approaches=1", "procedure.settling.hold_s=0.2",
@@ -129,3 +132,11 @@ def bus_pair(channel: str) -> Iterator[tuple[can.BusABC, can.BusABC]]:
     yield master, device
     master.shutdown()
     device.shutdown()
+
+
+@pytest.fixture
+def reference_dcf() -> Path:
+    """Path of the reference DCF; the test is skipped when it is not there."""
+    if not REFERENCE_DCF.is_file():
+        pytest.skip(f"reference DCF not found at {REFERENCE_DCF}")
+    return REFERENCE_DCF

@@ -17,7 +17,7 @@ import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from bench.models.cable_robot import CableRobotParams
+from models.cable_robot import CableRobotParams
 from procedures.base import ProcedureAbortError
 
 FORMAT = "stiffbench-cable-springs/1"

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 from numpy.typing import NDArray
 
-from bench.models.cable_robot import CableRobotParams, pulley_positions, rail_directions, vertices
+from models.cable_robot import CableRobotParams, pulley_positions, rail_directions, vertices
 
 Array = NDArray[np.float64]
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bench.models.cable_robot import CableRobotParams, equilibrium, spring_extensions
 from drivers.errors import SafetyLimitError
+from models.cable_robot import CableRobotParams, equilibrium, spring_extensions
 
 Array = NDArray[np.float64]
 

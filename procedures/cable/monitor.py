@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bench.models.cable_robot import CableRobotParams, spring_extensions
 from drivers.tracker import DropoutDetector, TrackerSample
+from models.cable_robot import CableRobotParams, spring_extensions
 from procedures.base import ProcedureAbortError
 
 Array = NDArray[np.float64]

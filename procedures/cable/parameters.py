@@ -8,11 +8,11 @@ from dataclasses import dataclass
 
 from pydantic import Field, FilePath
 
-from bench.models.cable_robot import CableRobotParams
+from models.cable_robot import CableRobotParams
+from models.planning.limits import PlanningLimits
 from procedures.base import ProcedureParameters
 from procedures.cable.calibration import planner_params
 from procedures.cable.rig import RigSettings
-from procedures.planning.limits import PlanningLimits
 
 
 @dataclass(frozen=True)

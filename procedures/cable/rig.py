@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bench.models.cable_robot import CableRobotParams
 from drivers.slider import SliderAxis
 from drivers.tracker import Tracker
+from models.cable_robot import CableRobotParams
 from procedures.base import ProcedureAbortError, RunContext
 from procedures.cable.guard import ExtensionGuard
 from procedures.cable.monitor import CableMonitor

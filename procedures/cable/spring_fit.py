@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from procedures.fits import fit_line
+from models.fits import fit_line
 
 CONFIDENCE = 0.95
 

@@ -17,8 +17,8 @@ import enum
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
-from bench.models import vsa
 from drivers.errors import SafetyLimitError
+from models import vsa
 from procedures.base import RunContext
 from procedures.vsa.paths import Plan, link_plan, preset_plan
 from procedures.vsa.position_loop import PositionPid, design_pid

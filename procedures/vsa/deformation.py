@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, field_validator
 
-from bench.models import vsa
+from models import vsa
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import Phase, VsaActuator
 from procedures.vsa.dynamics import FilteredSweep, filter_sweep

@@ -6,7 +6,7 @@ along any motion
 
     load_torque(th1, th2, q) + c_d q' = G(q) - J q''
 
-where load_torque is the spring model (bench.models.vsa), G the gravity torque of bar and
+where load_torque is the spring model (models.vsa), G the gravity torque of bar and
 test mass, J the link inertia and c_d the link damping. Differentiating the quantised encoder
 twice would be noise; instead both sides go through one Gaussian low-pass L of width
 `sigma_s`, and L(q'), L(q'') are exact discrete convolutions of q with the kernel's central
@@ -23,7 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
-from bench.models import vsa
+from models import vsa
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ class LinkLoadModel:
 
     @property
     def inertia_kg_m2(self) -> float:
-        """Link inertia (kg m^2), bench.models.vsa.LinkLoad.inertia_kg_m2."""
+        """Link inertia (kg m^2), models.vsa.LinkLoad.inertia_kg_m2."""
         return self.load.inertia_kg_m2(self.hub_inertia_kg_m2, self.mass_hung)
 
 

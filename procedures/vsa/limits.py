@@ -20,7 +20,7 @@ The fitted springs are a cross-check of the torque-deformation fit.
 No-load speed (test mass off, bar only, at the rated preset: springs still): the link starts at
 `speed_start_rad`, motor 1 runs at maximum activation until the link passes `speed_end_rad`,
 then brakes at maximum activation. omega is the slope of a straight line
-(procedures.fits.fit_line) through link angle against time where |q| <= `speed_window_rad`, well
+(models.fits.fit_line) through link angle against time where |q| <= `speed_window_rad`, well
 after the motor has reached its top speed.
 """
 
@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field
 
-from bench.models import vsa
 from drivers.errors import BusTimeout
+from models import vsa
+from models.fits import LineFit, fit_line
 from procedures.base import ProcedureParameters, RunContext
-from procedures.fits import LineFit, fit_line
 from procedures.vsa.actuator import TRACE_COLUMNS, Phase, VsaActuator
 from procedures.vsa.paths import clamp_plan
 from procedures.vsa.setup import ActuatorParameters

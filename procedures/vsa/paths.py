@@ -1,4 +1,4 @@
-"""Motion plans of the VSA-HD procedures, from the nominal model (bench.models.vsa).
+"""Motion plans of the VSA-HD procedures, from the nominal model (models.vsa).
 
 A plan is a per-cycle reference for both motors (th1, th2 after the first stage, rad) with
 the loops' torque feed-forward (N m at the motor shafts): the static holding torques of the
@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from bench.models import vsa
+from models import vsa
 
 MIN_JERK_PEAK = 1.875
 """Peak over mean speed of a minimum-jerk blend."""

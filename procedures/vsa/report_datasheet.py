@@ -7,8 +7,8 @@ from collections.abc import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
-from bench.models import vsa
-from bench.models.vsa import DATASHEET_UNITS
+from models import vsa
+from models.vsa import DATASHEET_UNITS
 from procedures.reporting import ReportSection, ReportTable
 from procedures.vsa.limits import ClampResult, SpeedResult
 from procedures.vsa.report_deformation import fit_table

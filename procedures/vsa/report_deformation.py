@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from bench.models import vsa
+from models import vsa
 from procedures.reporting import ReportSection, ReportTable
 from procedures.vsa.deformation import DeformationResult
 from procedures.vsa.spring_fit import SpringFit

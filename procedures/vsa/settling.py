@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field
 
-from bench.models import vsa
 from drivers.errors import BusTimeout
+from models import vsa
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import Phase, VsaActuator
 from procedures.vsa.deformation import PresetVisit, Sweep

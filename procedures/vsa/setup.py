@@ -2,7 +2,7 @@
 
 The operator knows the installed spring family and the rated preset (the actuator's design),
 the test load (mass, arm, bar) and sets the loop; the procedure plans with the nominal model
-of that design (bench.models.vsa) and measures everything else through the bus. Tests that
+of that design (models.vsa) and measures everything else through the bus. Tests that
 change the plant's load or rated preset with --set tell the procedure the same.
 """
 
@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from bench.models import vsa
+from models import vsa
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import VsaActuator
 from procedures.vsa.dynamics import GaussianFilter, LinkLoadModel

@@ -1,6 +1,6 @@
 """Fits of the spring model to measured data, with 95 % confidence intervals.
 
-The model is bench.models.vsa.load_torque with both springs the same element of the installed
+The model is models.vsa.load_torque with both springs the same element of the installed
 family and its parameters free (four-bar: torsion rate, crank and rocker ratios; sinh:
 torque scale and rate, the travel kept nominal), plus one nuisance parameter of the test:
 
@@ -31,8 +31,8 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
-from bench.models import vsa
-from bench.models.springs import FourBarSpring, SinhSpring, SpringElement
+from models import vsa
+from models.springs import FourBarSpring, SinhSpring, SpringElement
 from procedures.vsa.dynamics import FilteredSweep, GaussianFilter
 
 PARAMETERS = {

@@ -17,7 +17,7 @@ TABLE_I = {
     "stiffness_velocity": 450.0,
     "omega_max": 3.2,
 }
-"""Table I by the datasheet's measurement names (units: bench.models.vsa.DATASHEET_UNITS)."""
+"""Table I by the datasheet's measurement names (units: models.vsa.DATASHEET_UNITS)."""
 PAPER_SYMBOLS = {
     "tau_max": "tau_M", "sigma_max": "sigma_M", "sigma_max_unloaded": "sigma-bar_M",
     "sigma_min_unloaded": "sigma_min", "stiffness_velocity": "sigma-dot", "omega_max": "omega",

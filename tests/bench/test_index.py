@@ -4,8 +4,8 @@ from datetime import datetime
 from pathlib import Path
 
 from bench import index
-from bench.record import MeasurementResult, RunRecord
-from bench.runfolder import RunFolder
+from bench.run_folder import RunFolder
+from bench.run_record import MeasurementResult, RunRecord
 from procedures.base import Measurement
 
 

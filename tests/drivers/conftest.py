@@ -48,7 +48,7 @@ def lockstep_bench(bus_pair):
 
     Skips when the simulated bench is not available.
     """
-    simbench = pytest.importorskip("bench.sim.simbench", reason="bench.sim is not written yet")
+    import sim.simbench as simbench
     from drivers.network import MasterNetwork
 
     master_bus, sim_bus = bus_pair

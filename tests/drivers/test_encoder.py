@@ -6,10 +6,9 @@ import math
 
 import pytest
 
+import sim.sensors as sensor_nodes
 from drivers.encoder import Encoder
-from protocols.od import load_od
-
-sensor_nodes = pytest.importorskip("bench.sim.sensor_nodes", reason="bench.sim is not written yet")
+from protocols.od import ENCODER_EDS_PATH, load_od
 
 NODE_ID = 20
 
@@ -21,7 +20,7 @@ def test_angle_follows_the_shaft_through_a_gear_and_through_zero(lockstep_bench,
     sim, network, clock = lockstep_bench(
         [sensor_nodes.EncoderNode(NODE_ID, signed=signed)], plant)
     # The master keeps the EDS typing (UNSIGNED32) either way: the bytes are the same.
-    od = load_od(sensor_nodes.ENCODER_EDS_PATH, NODE_ID)
+    od = load_od(ENCODER_EDS_PATH, NODE_ID)
     encoder = Encoder(network, NODE_ID, od, counts_per_rev=4000, gear_ratio=2.0)
     encoder.configure()
     clock.add(encoder)

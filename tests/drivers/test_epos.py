@@ -8,12 +8,14 @@ EPOS4 by replacing the bus pair and dropping the simulated plant.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import sim.epos.drive as sim_epos
+import sim.faults as faults
+import sim.plants.free_motor as free_motor
 from drivers.epos import DriveConfig, DriveLimits, EposDrive
 from drivers.errors import (
     BusTimeout,
@@ -27,10 +29,6 @@ from protocols.cia402 import Mode, State
 from protocols.nmt import NmtState
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.units import DriveUnits
-
-sim_epos = pytest.importorskip("bench.sim.epos_drive", reason="bench.sim is not written yet")
-free_motor = pytest.importorskip("bench.sim.free_motor", reason="bench.sim is not written yet")
-faults = pytest.importorskip("bench.sim.faults", reason="bench.sim is not written yet")
 
 NODE_ID = 1
 UNITS = DriveUnits(increments_per_rev=4096, rated_torque_uNm=500_000)
@@ -245,25 +243,20 @@ def test_csp_step_faster_than_the_velocity_limit_is_refused(single):
     assert len(sent) == before
 
 
-REFERENCE_DCF = (Path(__file__).resolve().parents[3] / "shared" / "reference" / "epos4"
-                 / "epos4_50_15_node1.dcf")
-
-
 def is_sdo_abort(msg) -> bool:
     function = msg.arbitration_id & 0x780
     return function in (0x580, 0x600) and msg.dlc == 8 and msg.data[0] >> 5 == 4
 
 
-@pytest.mark.skipif(not REFERENCE_DCF.exists(), reason=f"{REFERENCE_DCF} not found")
-def test_reference_dcf_node_configures_without_a_single_sdo_abort(lockstep_bench):
+def test_reference_dcf_node_configures_without_a_single_sdo_abort(lockstep_bench, reference_dcf):
     """A node described by maxon's own DCF of an EPOS4 50/15 (no 0x1006, no 0x6072, TPDO
     communication records with sub-indices 0-3 only) is configured and run without one abort."""
     frames = []
     sim, network, clock = lockstep_bench(
-        [sim_epos.EposDrive(NODE_ID, 0, od_path=REFERENCE_DCF)],
+        [sim_epos.EposDrive(NODE_ID, 0, od_path=reference_dcf)],
         free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: frames.append(msg))
-    od = load_od(REFERENCE_DCF, NODE_ID)
+    od = load_od(reference_dcf, NODE_ID)
     assert 0x1006 not in od and 0x6072 not in od
     drive = EposDrive(network, NODE_ID, od, UNITS, LIMITS, CONFIG)
     drive.configure()

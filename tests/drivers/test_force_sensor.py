@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+import sim.sensors as sensor_nodes
 from drivers.force_sensor import ForceSensor, newtons_per_unit
 from protocols.datatypes import INTEGER32
-from protocols.od import find_variable, load_od
-
-sensor_nodes = pytest.importorskip("bench.sim.sensor_nodes", reason="bench.sim is not written yet")
+from protocols.od import FORCE_SENSOR_EDS_PATH, find_variable, load_od
 
 NODE_ID = 30
 
@@ -18,7 +17,7 @@ def test_force_and_tare(lockstep_bench, sensor_plant, integer):
     plant = sensor_plant(force_n=12.345)
     _, network, clock = lockstep_bench(
         [sensor_nodes.ForceSensorNode(NODE_ID, integer=integer)], plant)
-    od = load_od(sensor_nodes.FORCE_SENSOR_EDS_PATH, NODE_ID)
+    od = load_od(FORCE_SENSOR_EDS_PATH, NODE_ID)
     if integer:  # the device option: the master loads the EDS with the same typing
         find_variable(od, 0x6130, 1).data_type = INTEGER32
     sensor = ForceSensor(network, NODE_ID, od)

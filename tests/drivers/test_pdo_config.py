@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import pytest
 
+import sim.epos.drive as sim_epos
+import sim.plants.free_motor as free_motor
+from drivers.canopen_node import CanopenNode
 from drivers.errors import SdoAbortError
-from drivers.node import CanopenNode
 from drivers.pdo_config import PdoKind, configure_pdo
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.sdo import SdoAbortCode, SdoKind, decode_sdo
-
-sim_epos = pytest.importorskip("bench.sim.epos_drive", reason="bench.sim is not written yet")
-free_motor = pytest.importorskip("bench.sim.free_motor", reason="bench.sim is not written yet")
 
 
 @pytest.fixture

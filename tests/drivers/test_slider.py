@@ -8,15 +8,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import sim.epos.drive as sim_epos
+import sim.plants.free_motor as free_motor
 from drivers.epos import DriveConfig
 from drivers.errors import SafetyLimitError
 from drivers.slider import SliderAxis, SliderLimits
 from protocols.cia402 import Mode
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.units import DriveUnits
-
-sim_epos = pytest.importorskip("bench.sim.epos_drive", reason="bench.sim is not written yet")
-free_motor = pytest.importorskip("bench.sim.free_motor", reason="bench.sim is not written yet")
 
 NODE_ID = 11
 UNITS = DriveUnits(increments_per_rev=4096, rated_torque_uNm=500_000, gear_ratio=4.0,

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import bench.cable_robot
+import bench.benches.cable_robot
 from bench.cli import EXIT_CODES
 from bench.session import RunRequest, run_procedure
-from bench.sim.simbench import SimBench
 from protocols.cia402 import State
+from sim.simbench import SimBench
 
 SLIDER_NODE_IDS = (1, 2, 3, 4, 5, 6)
 
@@ -84,13 +84,13 @@ def quick_calibration() -> tuple[str, ...]:
 def run_cable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[..., CableRun]:
     """Run a cable-robot procedure in-process with `--set` overrides; keeps its SimBench."""
     built: list[SimBench] = []
-    definition = bench.cable_robot.BENCH
+    definition = bench.benches.cable_robot.BENCH
 
     def build(*args: object) -> SimBench:
         built.append(definition.build_sim(*args))
         return built[-1]
 
-    monkeypatch.setattr(bench.cable_robot, "BENCH", replace(definition, build_sim=build))
+    monkeypatch.setattr(bench.benches.cable_robot, "BENCH", replace(definition, build_sim=build))
 
     def run(procedure: str, *sets: str, seed: int | None = None) -> CableRun:
         record, folder = run_procedure(

@@ -57,7 +57,7 @@ def test_calibration_follows_changed_true_springs(run_cable, quick_calibration,
 
 def test_clamp_position_parameter_runs_without_the_tracker(run_cable, quick_calibration) -> None:
     # without the random disturbance the end-effector rests at its equilibrium, computed once
-    # with bench.models.cable_robot.forward_kinetostatics for the default true robot
+    # with models.cable_robot.forward_kinetostatics for the default true robot
     run = run_cable("spring-calibration", *quick_calibration, "plant.disturbance.random_std_n=0",
                     "procedure.clamp_position_mm=[0.0161, 2.8737]")
     assert run.code == 0, run.results["reason"]

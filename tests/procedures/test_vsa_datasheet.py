@@ -14,7 +14,7 @@ import signal
 import pytest
 
 from bench.clock import LockstepClock
-from bench.models.vsa import DATASHEET_UNITS
+from models.vsa import DATASHEET_UNITS
 from procedures.vsa.spring_fit import PARAMETERS
 from procedures.vsa.table_i import TABLE_I
 from protocols.cia402 import State

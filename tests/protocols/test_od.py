@@ -11,8 +11,6 @@ from protocols import datatypes as dt
 from protocols.od import EPOS4_EDS_PATH, find_variable, has_object, initial_value, load_od
 from protocols.pdo import layout_from_od_defaults
 
-REFERENCE_DCF = (Path(__file__).resolve().parents[2] / ".." / "shared" / "reference" / "epos4"
-                 / "epos4_50_15_node1.dcf")
 NODE_ID = 3
 
 # DESIGN section 3 and the additions the drivers rely on: (index, sub-indices).
@@ -36,11 +34,9 @@ def eds() -> ObjectDictionary:
     return load_od(EPOS4_EDS_PATH, NODE_ID)
 
 
-@pytest.fixture(scope="module")
-def reference() -> ObjectDictionary:
-    if not REFERENCE_DCF.is_file():
-        pytest.skip(f"reference DCF not found at {REFERENCE_DCF}")
-    return load_od(REFERENCE_DCF, 1)
+@pytest.fixture
+def reference(reference_dcf: Path) -> ObjectDictionary:
+    return load_od(reference_dcf, 1)
 
 
 def variables(od: ObjectDictionary) -> Iterator[ODVariable]:

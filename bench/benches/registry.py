@@ -1,0 +1,76 @@
+"""Benches by name: what the runtime needs to validate [plant] and to simulate a bench.
+
+Like python-can's backends, a bench is registered by name with the import path of its
+definition, so the CLI imports only the bench a run uses. A bench NAME also ships its default
+config as bench/benches/configs/NAME.toml ([bench], [nodes.*], [plant]); see docs/architecture.md.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Protocol
+
+import can
+from pydantic import BaseModel
+
+from bench.config import ConfigError, RunConfig
+from sim.plant import Plant
+
+BENCHES: dict[str, str] = {
+    "single-drive": "bench.benches.single_drive:BENCH",
+    "vsa-hd": "bench.benches.vsa_hd:BENCH",
+    "cable-robot": "bench.benches.cable_robot:BENCH",
+}
+"""Bench name -> "module:attribute" of its BenchDefinition."""
+
+
+class SimulatedBench(Protocol):
+    """The runtime's view of sim.simbench.SimBench: virtual devices and their plant."""
+
+    plant: Plant
+
+    def poll(self) -> int:
+        """Handle every pending frame without blocking; returns how many."""
+        ...
+
+    def serve(self, stop: threading.Event) -> None:
+        """Handle frames until `stop` is set."""
+        ...
+
+
+SimFactory = Callable[[can.BusABC, RunConfig, bool], SimulatedBench]
+"""Builds a bench's virtual devices and plant on a bus: (bus, config, realtime) -> bench."""
+SimSources = Callable[[SimulatedBench], Mapping[str, object]]
+"""Non-CAN sources an in-process simulated bench serves from its plant, by node name (e.g. a
+motion-capture tracker); the runtime adds them to the procedure's nodes."""
+
+
+@dataclass(frozen=True)
+class BenchDefinition:
+    """A bench: name, one-line description, [plant] model, the simulation factory and the
+    non-CAN sources of its simulation (none by default)."""
+
+    name: str
+    description: str
+    plant_model: type[BaseModel]
+    build_sim: SimFactory
+    sim_sources: SimSources | None = None
+
+    @property
+    def default_config(self) -> Path:
+        """The shipped default config, bench/benches/configs/NAME.toml."""
+        return Path(str(resources.files("bench.benches") / "configs" / f"{self.name}.toml"))
+
+
+def get_bench(name: str) -> BenchDefinition:
+    """The definition of bench `name`; ConfigError naming it when there is none."""
+    target = BENCHES.get(name)
+    if target is None:
+        raise ConfigError(f"'bench.name' = {name!r}: unknown bench (one of {', '.join(BENCHES)})")
+    module, _, attribute = target.partition(":")
+    return getattr(importlib.import_module(module), attribute)

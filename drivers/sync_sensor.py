@@ -1,0 +1,50 @@
+"""A measuring node whose TPDO1 carries one process value on every SYNC (encoder, load cell)."""
+
+from __future__ import annotations
+
+from canopen.objectdictionary import ObjectDictionary
+
+from drivers.canopen_node import CanopenNode, NodeConfig
+from drivers.network import MasterNetwork
+from drivers.pdo_config import PdoKind
+from protocols.datatypes import Value
+
+TPDO_TRANSMISSION = 1  # every SYNC
+
+
+class SyncSensor(CanopenNode):
+    """Maps `value_object` (index, sub) alone into TPDO1, synchronous; `raw_value` holds the
+    last value received, in device units. Subclasses convert it to SI."""
+
+    def __init__(self, network: MasterNetwork, node_id: int, od: ObjectDictionary,
+                 value_object: tuple[int, int], config: NodeConfig | None = None) -> None:
+        super().__init__(network, node_id, od, config)
+        self.value_object = value_object
+        self.tpdo = self.pdo_layout(PdoKind.TPDO, 1, (value_object,), TPDO_TRANSMISSION)
+        self.expected_tpdo_cob_ids = (self.tpdo.can_id,)
+        self.raw_value: int | float = 0
+        self._unpack = self.tpdo.unpack
+        self._stamp = -1
+        network.subscribe(self.tpdo.can_id, self._on_tpdo)
+
+    def configure(self) -> None:
+        """Wait for the node, configure it in pre-operational, map TPDO1, start it."""
+        self.wait_ready()
+        self.configure_communication()
+        self.map_pdos(PdoKind.TPDO, (self.tpdo,))
+        self.start()
+
+    def read_raw(self) -> Value:
+        """Read the process value by SDO (device units), e.g. before PDOs flow."""
+        self.check()
+        self.raw_value = self.sdo.read(*self.value_object)
+        return self.raw_value
+
+    @property
+    def fresh(self) -> bool:
+        """True when the TPDO of the current SYNC cycle has arrived."""
+        return self._stamp == self.network.sync_count
+
+    def _on_tpdo(self, data: bytes | bytearray, _timestamp_s: float) -> None:
+        (self.raw_value,) = self._unpack(data)
+        self._stamp = self.network.mark_fresh(self._stamp)

@@ -1,0 +1,256 @@
+"""Configuration optimisation of the cable robot at one pose (paper eq. 7).
+
+minimise C(K(l)) over the slider positions l subject to P f + w = 0 at the pose, slider travel
+and spring extensions inside their limits. Tension-only mode moves the l1 sliders with the base
+(l2) fixed; base reconfiguration moves all six. SLSQP with analytic gradients of the cost, of
+the equilibrium and of the extensions (models.cable_robot.slider_sensitivities). Starts
+are fixed-base equilibria (tension_line) that already hold the pose: the nominal base first,
+then the best of a vectorised screening of random ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize
+
+from models.cable_robot import (
+    CableRobotParams,
+    SliderSensitivities,
+    slider_sensitivities,
+    spring_extensions,
+    stiffness_matrix,
+)
+from models.planning.limits import (
+    DEFAULT_LIMITS,
+    ConstraintMargins,
+    PlanningLimits,
+    constraint_margins,
+)
+from models.planning.objectives import Objective
+from models.planning.tension_line import hold_pose, tension_line
+
+Array = NDArray[np.float64]
+
+NOMINAL_BASE_L2_M: tuple[float, float, float] = (0.18, 0.18, 0.18)   # mid-travel base
+_MAX_ITER = 200
+_FTOL = 1e-10
+_CANDIDATES = 4000           # random feasible configurations screened for multistart starts
+
+
+class InfeasiblePoseError(ValueError):
+    """No configuration found that holds the pose inside the travel and extension limits."""
+
+    def __init__(self, pose_m: Array) -> None:
+        self.pose_m = pose_m
+        super().__init__(f"no slider configuration holds the pose ({pose_m[0]:.4f}, "
+                         f"{pose_m[1]:.4f}) m inside the travel and extension limits")
+
+
+class Mode(StrEnum):
+    """Which sliders the optimiser may move."""
+
+    TENSION_ONLY = "tension-only"                  # l1 only, base l2 fixed
+    BASE_RECONFIGURATION = "base-reconfiguration"  # all six
+
+
+@dataclass(frozen=True)
+class ConfigurationResult:
+    """An optimised configuration with its stiffness, margins and the inputs that made it."""
+
+    l1_m: Array                  # (3,) slider i1 positions
+    l2_m: Array                  # (3,) slider i2 (base) positions
+    pose_m: Array                # (2,) end-effector pose held
+    stiffness_n_per_m: Array     # (2, 2) K at the pose
+    eigenvalues_n_per_m: Array   # (2,) ascending
+    tensions_n: Array            # (3,)
+    extensions_m: Array          # (3,)
+    objective_value: float       # the paper's measure of K (objective.value)
+    cost: float                  # what the optimiser minimised
+    margins: ConstraintMargins
+    converged: bool              # the optimiser reported success
+    feasible: bool               # every limit met, recomputed from the final sliders
+    iterations: int              # optimiser iterations of the returned run
+    message: str
+    start_m: Array               # (6,) l1 then l2 the returned run started from
+    objective: Objective
+    mode: Mode
+    external_force_n: Array      # (2,)
+    n_starts: int
+    params: CableRobotParams
+    limits: PlanningLimits
+
+    @property
+    def sliders_m(self) -> Array:
+        """All six slider positions (6,) in m: l1 then l2."""
+        return np.concatenate([self.l1_m, self.l2_m])
+
+
+def _free_sliders(mode: Mode) -> Array:
+    """Indices into the six sliders (l1 then l2) that the optimiser moves."""
+    return np.arange(3) if mode is Mode.TENSION_ONLY else np.arange(6)
+
+
+def cost_and_gradient(objective: Objective, sens: SliderSensitivities) -> tuple[Array, Array]:
+    """Objective cost (...,) and its gradient (..., 6) over the sliders (l1 then l2) in 1/m."""
+    cost, grad_k = objective.cost(sens.stiffness_n_per_m)
+    grad = np.concatenate([np.einsum("...jk,...ijk->...i", grad_k, sens.d_stiffness_d_l1),
+                           np.einsum("...jk,...ijk->...i", grad_k, sens.d_stiffness_d_l2)],
+                          axis=-1)
+    return cost, grad
+
+
+class _Problem:
+    """Cost and constraints of eq. 7 on the free sliders, all from one cached evaluation."""
+
+    def __init__(self, p: CableRobotParams, pose_m: Array, objective: Objective,
+                 free: Array, fixed_m: Array, w: Array, limits: PlanningLimits) -> None:
+        self.p, self.pose, self.objective, self.free, self.fixed, self.w = (
+            p, pose_m, objective, free, fixed_m, w)
+        self.ext_lo, self.ext_hi = limits.extension_range_m(p)
+        self.force_scale = 1.0 / float(np.mean(p.spring_rate_n_per_m))   # N -> m of spring
+        self._key: bytes | None = None
+
+    def sliders(self, z: Array) -> Array:
+        s = self.fixed.copy()
+        s[self.free] = z
+        return s
+
+    def _evaluate(self, z: Array) -> None:
+        key = z.tobytes()
+        if key == self._key:
+            return
+        s = self.sliders(z)
+        sens = slider_sensitivities(self.p, s[:3], s[3:], self.pose)
+        cost, grad = cost_and_gradient(self.objective, sens)
+        ext_jac = np.hstack([np.eye(3), np.diag(sens.d_extension_d_l2)])
+        force_jac = np.hstack([sens.d_force_d_l1, sens.d_force_d_l2])
+        e = sens.extensions_m
+        self.cost, self.grad = float(cost), grad[self.free]
+        self.eq = (sens.cable_force_n + self.w) * self.force_scale
+        self.eq_jac = force_jac[:, self.free] * self.force_scale
+        self.ineq = np.concatenate([e - self.ext_lo, self.ext_hi - e])
+        self.ineq_jac = np.vstack([ext_jac, -ext_jac])[:, self.free]
+        self._key = key
+
+    def fun(self, z: Array) -> tuple[float, Array]:
+        self._evaluate(z)
+        return self.cost, self.grad
+
+    def constraints(self) -> list[dict]:
+        def field(name: str):
+            def get(z: Array) -> Array:
+                self._evaluate(z)
+                return getattr(self, name)
+            return get
+        return [{"type": "eq", "fun": field("eq"), "jac": field("eq_jac")},
+                {"type": "ineq", "fun": field("ineq"), "jac": field("ineq_jac")}]
+
+
+def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
+                  start_m: ArrayLike, *, mode: Mode = Mode.BASE_RECONFIGURATION,
+                  lower_m: ArrayLike | None = None, upper_m: ArrayLike | None = None,
+                  external_force_n: ArrayLike = (0.0, 0.0),
+                  limits: PlanningLimits = DEFAULT_LIMITS, n_starts: int = 1
+                  ) -> ConfigurationResult:
+    """One SLSQP run from start_m (6,) (l1 then l2, m) inside the box [lower_m, upper_m] (6,).
+
+    The box defaults to the slider travel; trajectories narrow it to the velocity limit. In
+    tension-only mode the l2 entries of start_m are the fixed base. The optimiser meets the
+    equilibrium only to its tolerance, so its l1 is then moved (by nanometres) onto the exact
+    equilibrium line of its base where that stays inside the box and extension range.
+    """
+    pose = np.asarray(pose_m, dtype=float)
+    w = np.asarray(external_force_n, dtype=float)
+    start = np.asarray(start_m, dtype=float)
+    free = _free_sliders(mode)
+    lo = np.full(6, p.slider_travel_m[0]) if lower_m is None else np.asarray(lower_m, float)
+    hi = np.full(6, p.slider_travel_m[1]) if upper_m is None else np.asarray(upper_m, float)
+    problem = _Problem(p, pose, objective, free, start, w, limits)
+    run = minimize(problem.fun, np.clip(start[free], lo[free], hi[free]), jac=True,
+                   method="SLSQP", bounds=list(zip(lo[free], hi[free], strict=True)),
+                   constraints=problem.constraints(),
+                   options={"maxiter": _MAX_ITER, "ftol": _FTOL})
+    s = problem.sliders(run.x)
+    held = hold_pose(p, s, pose, lo, hi, limits.extension_range_m(p), w)
+    s = s if held is None else held
+    margins = constraint_margins(p, s[:3], s[3:], pose, w)
+    k = stiffness_matrix(p, s[:3], s[3:], pose)
+    extensions = spring_extensions(p, s[:3], s[3:], pose)
+    cost, _ = objective.cost(k)
+    return ConfigurationResult(
+        l1_m=s[:3], l2_m=s[3:], pose_m=pose, stiffness_n_per_m=k,
+        eigenvalues_n_per_m=np.linalg.eigvalsh(k),
+        tensions_n=np.asarray(p.spring_rate_n_per_m) * extensions,
+        extensions_m=extensions, objective_value=float(objective.value(k)),
+        cost=float(cost), margins=margins,
+        converged=bool(run.success), feasible=bool(margins.satisfied(limits.equilibrium_tol_n)),
+        iterations=int(run.nit), message=str(run.message), start_m=start,
+        objective=objective, mode=mode, external_force_n=w, n_starts=n_starts, params=p,
+        limits=limits)
+
+
+def feasible_starts(p: CableRobotParams, pose_m: ArrayLike, n: int, *, mode: Mode,
+                    base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
+                    external_force_n: ArrayLike = (0.0, 0.0),
+                    limits: PlanningLimits = DEFAULT_LIMITS,
+                    rng: np.random.Generator | None = None) -> Array:
+    """Up to n configurations (m, 6) holding the pose: the nominal base at mid tension first.
+
+    The others draw the base uniformly over the travel (base reconfiguration only) and the
+    tension level uniformly over its feasible range on the fixed-base equilibrium line; draws
+    that cannot hold the pose inside the limits are dropped.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    base = np.asarray(base_l2_m, dtype=float)
+    l2 = np.broadcast_to(base, (n, 3))
+    if mode is Mode.BASE_RECONFIGURATION:
+        l2 = np.vstack([base, rng.uniform(*p.slider_travel_m, size=(n - 1, 3))])
+    line = tension_line(p, l2, pose_m, external_force_n)
+    a_lo, a_hi = line.feasible_range(limits.extension_range_m(p), *p.slider_travel_m)
+    fraction = np.concatenate([[0.5], rng.uniform(size=n - 1)])
+    ok = a_lo <= a_hi
+    l1 = line.l1_m(np.where(ok, a_lo + fraction * (a_hi - a_lo), 0.0))
+    return np.hstack([l1, l2])[ok]
+
+
+def screened_starts(p: CableRobotParams, pose_m: ArrayLike, objective: Objective, n: int, *,
+                    mode: Mode, base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
+                    external_force_n: ArrayLike = (0.0, 0.0),
+                    limits: PlanningLimits = DEFAULT_LIMITS, seed: int = 0) -> Array:
+    """n starts (n, 6): the nominal one first, then the lowest-cost of _CANDIDATES random ones.
+
+    The nominal start is left out where it cannot hold the pose; with n = 1 it is the only
+    candidate. Screening a vectorised batch costs far less than an optimiser run and puts the
+    runs in the good basins of objectives with many local optima (the direction objective).
+    """
+    candidates = feasible_starts(p, pose_m, _CANDIDATES if n > 1 else 1, mode=mode,
+                                 base_l2_m=base_l2_m, external_force_n=external_force_n,
+                                 limits=limits, rng=np.random.default_rng(seed))
+    if len(candidates) == 0:
+        raise InfeasiblePoseError(np.asarray(pose_m, dtype=float))
+    cost, _ = objective.cost(stiffness_matrix(p, candidates[:, :3], candidates[:, 3:], pose_m))
+    ranked = candidates[1:][np.argsort(cost[1:])]
+    return np.vstack([candidates[:1], ranked])[:n]
+
+
+def optimise_configuration(p: CableRobotParams, pose_m: ArrayLike, objective: Objective, *,
+                           mode: Mode = Mode.BASE_RECONFIGURATION,
+                           base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
+                           external_force_n: ArrayLike = (0.0, 0.0), n_starts: int = 8,
+                           seed: int = 0, limits: PlanningLimits = DEFAULT_LIMITS
+                           ) -> ConfigurationResult:
+    """Best of n_starts SLSQP runs at pose_m (2,) in m: feasible runs first, then lowest cost.
+
+    A run that stops short of the optimiser's own tolerance (its line search finding no
+    further descent) still counts when its configuration meets every limit.
+    """
+    starts = screened_starts(p, pose_m, objective, n_starts, mode=mode, base_l2_m=base_l2_m,
+                             external_force_n=external_force_n, limits=limits, seed=seed)
+    runs = [optimise_from(p, pose_m, objective, start, mode=mode,
+                          external_force_n=external_force_n, limits=limits,
+                          n_starts=len(starts)) for start in starts]
+    return min(runs, key=lambda r: (not r.feasible, r.cost))

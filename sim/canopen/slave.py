@@ -1,0 +1,146 @@
+"""Slave-side CANopen engine of one virtual node: NMT, heartbeat, SDO server, EMCY and PDOs.
+
+The node never reads a clock: its time base `time_ns` is set by whoever runs it (SimBench:
+simulated time advanced by SYNC in lock-step, the wall clock in real time). Frames go out
+through the `send(cob_id, data)` callable that `attach` installs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import canopen
+
+from protocols import cobid, nmt
+from protocols.nmt import NmtCommand, NmtState
+from sim.canopen.emcy_producer import EmcyProducer
+from sim.canopen.od_store import ObjectStore, Value
+from sim.canopen.pdo_engine import PdoEngine
+from sim.canopen.sdo_server import SdoServer
+
+Send = Callable[[int, bytes], None]
+_PRODUCER_HEARTBEAT = 0x1017
+_NS_PER_MS = 1_000_000
+_COMMUNICATION = (0x1000, 0x1FFF)
+_EVERYTHING = (0x0000, 0xFFFF)
+
+
+def _discard(_cob_id: int, _data: bytes) -> None:
+    """Transmit function of a node not yet attached to a bench."""
+
+
+class SlaveNode:
+    """One CANopen slave built from a parsed EDS/DCF.
+
+    Devices hook their behaviour in through `store.on_write` (react to writes at once) and
+    `application_reset` (called on NMT reset node, after the dictionary is restored).
+    Fault injection: `silent` drops every frame in and out; `heartbeat_enabled` False stops
+    only the heartbeat.
+    """
+
+    def __init__(self, node_id: int, od: canopen.ObjectDictionary) -> None:
+        self.node_id = cobid.check_node_id(node_id)
+        self.store = ObjectStore(od, node_id)
+        self.state = NmtState.INITIALISING
+        self.time_ns = 0
+        self.silent = False
+        self.heartbeat_enabled = True
+        self.application_reset: Callable[[], None] = lambda: None
+        self._transmit: Send = _discard
+        self._routes_changed: Callable[[], None] = lambda: None
+        self._heartbeat_ns = 0
+        self._heartbeat_due_ns = 0
+        self.emcy = EmcyProducer(self.store, node_id, self.send)
+        self.pdos = PdoEngine(self.store, self.send, self.emcy.signal, self._on_routes_changed)
+        self.sdo = SdoServer(self.store, self._sdo_reply)
+        self._sdo_tx = cobid.sdo_tx_cob_id(node_id)
+        self._sdo_rx = cobid.sdo_rx_cob_id(node_id)
+        if self.store.has(_PRODUCER_HEARTBEAT):
+            self.store.on_write(_PRODUCER_HEARTBEAT, 0, self._heartbeat_written)
+
+    def attach(self, send: Send, routes_changed: Callable[[], None]) -> None:
+        """Connect the node to a bench: its transmit function and route-change callback."""
+        self._transmit = send
+        self._routes_changed = routes_changed
+
+    def send(self, cob_id: int, data: bytes) -> None:
+        """Transmit a frame unless the node has gone silent."""
+        if not self.silent:
+            self._transmit(cob_id, data)
+
+    def _sdo_reply(self, data: bytes) -> None:
+        self.send(self._sdo_tx, data)
+
+    def _on_routes_changed(self) -> None:
+        self._routes_changed()
+
+    def routes(self) -> dict[int, Callable[[bytes], None]]:
+        """CAN identifier -> handler for the frames this node listens to (SDO, RPDOs)."""
+        routes = self.pdos.routes()
+        routes[self._sdo_rx] = self._sdo_request
+        return routes
+
+    def _sdo_request(self, data: bytes) -> None:
+        if self.state in (NmtState.PRE_OPERATIONAL, NmtState.OPERATIONAL):
+            self.sdo.handle(data)
+
+    def boot(self) -> None:
+        """Power on: restore the dictionary, send the boot-up frame, enter PRE-OPERATIONAL."""
+        self._reset(_EVERYTHING)
+
+    def nmt(self, command: NmtCommand) -> None:
+        """Act on an NMT command addressed to this node."""
+        if command is NmtCommand.RESET_NODE:
+            self._reset(_EVERYTHING)
+        elif command is NmtCommand.RESET_COMMUNICATION:
+            self._reset(_COMMUNICATION)
+        else:
+            self._enter(nmt.next_state(self.state, command))
+
+    def _reset(self, area: tuple[int, int]) -> None:
+        self.state = NmtState.INITIALISING
+        self.pdos.operational = False
+        self.store.reset(*area)
+        if area == _EVERYTHING:
+            self.application_reset()
+        self.sdo.reset()
+        self.pdos.load()
+        self._start_heartbeat(self._heartbeat_period_ms())
+        self.send(cobid.heartbeat_cob_id(self.node_id), nmt.encode_heartbeat(NmtState.BOOTUP))
+        self._enter(NmtState.PRE_OPERATIONAL)
+
+    def _enter(self, state: NmtState) -> None:
+        was_operational = self.state is NmtState.OPERATIONAL
+        self.state = state
+        self.emcy.enabled = state in (NmtState.PRE_OPERATIONAL, NmtState.OPERATIONAL)
+        operational = state is NmtState.OPERATIONAL
+        if operational and not was_operational:
+            self.pdos.restart()
+        self.pdos.operational = operational
+        if operational:
+            self.pdos.transmit_events(self.time_ns)
+
+    def _heartbeat_period_ms(self) -> int:
+        store = self.store
+        return store.get(_PRODUCER_HEARTBEAT) if store.has(_PRODUCER_HEARTBEAT) else 0
+
+    def _heartbeat_written(self, period_ms: Value, _previous: Value) -> None:
+        self._start_heartbeat(int(period_ms))
+
+    def _start_heartbeat(self, period_ms: int) -> None:
+        """Produce a heartbeat every `period_ms` (0: none), the first one period from now."""
+        self._heartbeat_ns = period_ms * _NS_PER_MS
+        self._heartbeat_due_ns = self.time_ns + self._heartbeat_ns
+
+    def tick(self, now_ns: int) -> None:
+        """Advance the node's time base: heartbeat and event-driven TPDOs due by `now_ns`."""
+        self.time_ns = now_ns
+        period = self._heartbeat_ns
+        if period and now_ns >= self._heartbeat_due_ns and self.state is not \
+                NmtState.INITIALISING:
+            self._heartbeat_due_ns += period
+            if self._heartbeat_due_ns <= now_ns:
+                self._heartbeat_due_ns = now_ns + period
+            if self.heartbeat_enabled:
+                self.send(cobid.heartbeat_cob_id(self.node_id), nmt.encode_heartbeat(self.state))
+        self.pdos.transmit_events(now_ns)

@@ -1,0 +1,53 @@
+"""The physics behind the virtual devices: the Plant protocol every bench plant implements."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+from protocols.emcy import GENERIC_ERROR
+
+
+class PlantLimitError(Exception):
+    """The plant left its physical envelope (hard stop, slack cable, spring over-extension).
+
+    SimBench turns it into a fault with EMCY `emcy_code` on the drive of `axis`, or on every
+    drive when `axis` is None.
+    """
+
+    def __init__(self, message: str, *, axis: int | None = None,
+                 emcy_code: int = GENERIC_ERROR) -> None:
+        super().__init__(message)
+        self.axis = axis
+        self.emcy_code = emcy_code
+
+
+class Plant(Protocol):
+    """Physics behind the virtual devices. SI units. Axis i is the motor shaft a drive drives."""
+
+    axes: tuple[str, ...]
+    time_s: float
+
+    def axis_position_rad(self, axis: int) -> float:
+        """Motor-shaft angle of `axis` (rad)."""
+        ...
+
+    def axis_velocity_rad_s(self, axis: int) -> float:
+        """Motor-shaft speed of `axis` (rad/s)."""
+        ...
+
+    def step(self, dt_s: float, torques_nm: Sequence[float]) -> None:
+        """Advance by one inner step of `dt_s` (s) under the motor torques (N m), one per axis."""
+        ...
+
+    def read_sensor(self, name: str) -> float:
+        """A sensor quantity in SI, e.g. "output_angle_rad" or "force_n"."""
+        ...
+
+    def operator_action(self, action: str) -> str:
+        """Carry out an operator prompt (clamp the output, hang a mass); return what was done."""
+        ...
+
+    def truth(self) -> dict[str, object]:
+        """Analytic truth for the results, read by the runtime only."""
+        ...

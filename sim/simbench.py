@@ -1,0 +1,232 @@
+"""SimBench: every virtual device and the plant behind one python-can bus.
+
+`handle(msg)` dispatches one frame. SYNC runs one communication cycle: synchronous RPDO data
+is applied, the plant advances by exactly one cycle period (0x1006 / 0x60C2 of the first device
+that has one, else `default_cycle_period_s`) in `substeps` inner steps in which each drive
+computes its torque, then every device refreshes its process data and sends the TPDOs due.
+NMT, SDO and RPDO frames are handled at once. In lock-step the node time base (heartbeats,
+event timers, fault times) is the simulated time advanced by SYNC; with `realtime` it is the
+wall clock since power-on. `poll()` handles pending frames without blocking (one thread pumps
+both ends); `serve(stop)` blocks on the bus until stopped (an independent master).
+
+Hot path: frames are sent through one reused can.Message (python-can's send copies or
+serialises it at once), bound methods are cached, and the SYNC path allocates no dicts.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+
+import can
+
+from protocols import cobid, nmt
+from sim.faults import FaultInjection, FaultKind
+from sim.plant import Plant, PlantLimitError
+from sim.virtual_device import VirtualDevice, VirtualDrive
+
+Route = tuple[Callable[[bytes], None], Callable[[int], None]]
+log = logging.getLogger(__name__)
+_SERVE_POLL_S = 0.05  # how often serve() looks at its stop event
+_REALTIME_TICK_S = 0.001  # heartbeat resolution in real time
+
+
+class SimBench:
+    """The simulated side of a bench: devices (unique node-IDs, one drive per axis), a plant."""
+
+    def __init__(self, bus: can.BusABC, devices: Sequence[VirtualDevice], plant: Plant, *,
+                 substeps: int = 10, default_cycle_period_s: float = 0.001,
+                 realtime: bool = False, faults: Iterable[FaultInjection] = ()) -> None:
+        if substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps}")
+        if default_cycle_period_s <= 0.0:
+            raise ValueError(f"default cycle period must be positive, got {default_cycle_period_s}")
+        self.bus = bus
+        self.plant = plant
+        self.devices = tuple(devices)
+        self.substeps = substeps
+        self.realtime = realtime
+        self.time_ns = 0
+        self.cycles = 0
+        self._default_period_ns = round(default_cycle_period_s * 1e9)
+        self._by_node = {d.node.node_id: d for d in self.devices}
+        if len(self._by_node) != len(self.devices):
+            raise ValueError("two virtual devices share a node-ID")
+        for device in self.devices:
+            device.bind(plant)
+            device.node.attach(self._send, self._rebuild_routes)
+        drives = tuple(d for d in self.devices if isinstance(d, VirtualDrive))
+        if len({d.axis for d in drives}) != len(drives):
+            raise ValueError("two virtual drives drive the same plant axis")
+        self._drives = drives
+        self._torques = [0.0] * len(plant.axes)
+        nodes = tuple(d.node for d in self.devices)
+        self._nodes = nodes
+        self._apply_rpdos = tuple(n.pdos.apply_sync_rpdos for n in nodes)
+        self._transmit_tpdos = tuple(n.pdos.transmit_sync_tpdos for n in nodes)
+        self._begin_cycles = tuple(d.begin_cycle for d in self.devices)
+        self._end_cycles = tuple(d.end_cycle for d in self.devices)
+        self._periods = tuple(d.cycle_period_ns for d in self.devices)
+        self._substeps = range(substeps)
+        self._faults: list[FaultInjection] = []
+        for fault in faults:
+            self.inject(fault)
+        self._routes: dict[int, tuple[Route, ...]] = {}
+        self._message = can.Message(is_extended_id=False)
+        self._powered = False
+        self._wall_start_ns = 0
+
+    @property
+    def time_s(self) -> float:
+        """The devices' time base (s): simulated, or wall clock since power-on in real time."""
+        return self.time_ns * 1e-9
+
+    def device(self, node_id: int) -> VirtualDevice:
+        """The virtual device with `node_id`."""
+        try:
+            return self._by_node[node_id]
+        except KeyError:
+            raise KeyError(f"no virtual device with node-ID {node_id}") from None
+
+    def power_on(self) -> None:
+        """Boot every device (boot-up frames); poll() and serve() do it on first use."""
+        if self._powered:
+            return
+        self._powered = True
+        self._wall_start_ns = time.monotonic_ns()
+        for node in self._nodes:
+            node.boot()
+
+    def _send(self, cob_id: int, data: bytes) -> None:
+        message = self._message
+        message.arbitration_id = cob_id
+        message.data = data
+        message.dlc = len(data)
+        self.bus.send(message)
+
+    def _rebuild_routes(self) -> None:
+        routes: dict[int, list[Route]] = {}
+        for node in self._nodes:
+            if node.silent:
+                continue
+            for cob_id, handler in node.routes().items():
+                routes.setdefault(cob_id, []).append((handler, node.pdos.transmit_events))
+        self._routes = {cob_id: tuple(entries) for cob_id, entries in routes.items()}
+
+    def handle(self, msg: can.Message) -> None:
+        """Dispatch one received frame."""
+        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
+            return
+        cob_id = msg.arbitration_id
+        if cob_id == cobid.SYNC:
+            self._sync()
+        elif cob_id == cobid.NMT:
+            self._nmt(bytes(msg.data))
+        else:
+            entries = self._routes.get(cob_id)
+            if entries is not None:
+                data, now = bytes(msg.data), self.time_ns
+                for handler, events in entries:
+                    handler(data)
+                    events(now)
+
+    def _nmt(self, data: bytes) -> None:
+        try:
+            command, node_id = nmt.decode_nmt(data)
+        except ValueError:
+            return
+        for node in self._nodes:
+            if not node.silent and nmt.is_addressed(node_id, node.node_id):
+                node.nmt(command)
+
+    def _cycle_period_ns(self) -> int:
+        for period in self._periods:
+            value = period()
+            if value:
+                return value
+        return self._default_period_ns
+
+    def _sync(self) -> None:
+        """One communication cycle (see the module docstring)."""
+        for apply in self._apply_rpdos:
+            apply()
+        period_ns = self._cycle_period_ns()
+        dt_s = period_ns * 1e-9
+        for begin in self._begin_cycles:
+            begin(dt_s)
+        self._advance_plant(dt_s / self.substeps)
+        if not self.realtime:
+            self.time_ns += period_ns
+        for end in self._end_cycles:
+            end()
+        now = self.time_ns
+        for transmit in self._transmit_tpdos:
+            transmit(now)
+        self.cycles += 1
+        if not self.realtime:
+            self._tick(now)
+
+    def _advance_plant(self, h_s: float) -> None:
+        drives, torques, step = self._drives, self._torques, self.plant.step
+        try:
+            for _ in self._substeps:
+                for drive in drives:
+                    torques[drive.axis] = drive.torque_nm(h_s)
+                step(h_s, torques)
+        except PlantLimitError as error:
+            log.warning("plant limit at %.4f s: %s", self.time_s, error)
+            for drive in drives:
+                if error.axis is None or drive.axis == error.axis:
+                    drive.raise_fault(error.emcy_code)
+
+    def _tick(self, now_ns: int) -> None:
+        """Advance every node's time base; start the injected faults that are due."""
+        self.time_ns = now_ns
+        faults = self._faults
+        while faults and faults[0].at_ns <= now_ns:
+            self._inject(faults.pop(0))
+        for node in self._nodes:
+            node.tick(now_ns)
+
+    def _inject(self, fault: FaultInjection) -> None:
+        device = self._by_node[fault.node_id]
+        if fault.kind is FaultKind.SILENT:
+            device.node.silent = True
+            self._rebuild_routes()
+        elif fault.kind is FaultKind.HEARTBEAT_STOP:
+            device.node.heartbeat_enabled = False
+        else:
+            device.raise_fault(fault.emcy_code)
+
+    def inject(self, fault: FaultInjection) -> None:
+        """Schedule a fault; one whose time has passed starts at the next tick."""
+        if fault.node_id not in self._by_node:
+            raise ValueError(f"fault injected on node {fault.node_id}, which is not on the bench")
+        self._faults = sorted([*self._faults, fault], key=lambda f: f.at_ns)
+
+    def _realtime_tick(self) -> None:
+        if self.realtime:
+            self._tick(time.monotonic_ns() - self._wall_start_ns)
+
+    def poll(self) -> int:
+        """Handle every frame already received, without blocking; returns how many."""
+        self.power_on()
+        recv, handle, count = self.bus.recv, self.handle, 0
+        while (msg := recv(0.0)) is not None:
+            handle(msg)
+            count += 1
+        self._realtime_tick()
+        return count
+
+    def serve(self, stop: threading.Event) -> None:
+        """Handle frames as they arrive until `stop` is set."""
+        self.power_on()
+        recv, handle = self.bus.recv, self.handle
+        timeout = _REALTIME_TICK_S if self.realtime else _SERVE_POLL_S
+        while not stop.is_set():
+            msg = recv(timeout)
+            if msg is not None:
+                handle(msg)
+            self._realtime_tick()

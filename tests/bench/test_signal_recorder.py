@@ -1,0 +1,60 @@
+"""Signals land in Parquet row groups and a rerun recording; the trace reads back via LogReader."""
+
+import math
+import subprocess
+from pathlib import Path
+
+import can
+import pyarrow.parquet as pq
+import pytest
+
+from bench.signal_recorder import SignalRecorder
+from bench.trace import TraceWriter
+
+
+def test_signals_flush_in_row_groups(tmp_path: Path) -> None:
+    recorder = SignalRecorder(tmp_path / "s.parquet", tmp_path / "s.rrd", "run-1", flush_rows=4)
+    for cycle in range(1, 11):
+        values = {"a_rad": cycle * 0.1, "b_nm": -cycle}
+        if cycle == 5:
+            del values["b_nm"]
+        recorder.record(cycle, cycle * 1e-3, values)
+    with pytest.raises(ValueError, match="c_m"):
+        recorder.record(11, 0.011, {"c_m": 1.0})
+    recorder.close()
+    parquet = pq.ParquetFile(tmp_path / "s.parquet")
+    assert parquet.metadata.num_row_groups == 3
+    table = parquet.read().to_pydict()
+    assert table["cycle"] == list(range(1, 11))
+    assert table["time_s"][-1] == pytest.approx(0.010)
+    assert math.isnan(table["b_nm"][4]) and table["b_nm"][5] == -6
+    assert (tmp_path / "s.rrd").stat().st_size > 0
+
+
+def test_recording_opens_in_rerun(tmp_path: Path) -> None:
+    recorder = SignalRecorder(tmp_path / "s.parquet", tmp_path / "s.rrd", "run-2")
+    for cycle in range(1, 101):
+        recorder.record(cycle, cycle * 1e-3, {"x_rad": math.sin(cycle)})
+    recorder.close()
+    verified = subprocess.run(["rerun", "rrd", "verify", str(tmp_path / "s.rrd")],
+                              capture_output=True, text=True, timeout=60, check=False)
+    assert verified.returncode == 0, verified.stderr
+
+
+def test_empty_run_still_leaves_a_table(tmp_path: Path) -> None:
+    SignalRecorder(tmp_path / "s.parquet", tmp_path / "s.rrd", "run-3").close()
+    assert pq.read_table(tmp_path / "s.parquet").num_rows == 0
+
+
+def test_trace_keeps_every_frame_and_its_direction(tmp_path: Path) -> None:
+    trace = TraceWriter(tmp_path / "t.asc")
+    for i in range(20):
+        trace.on_frame(can.Message(timestamp=100.0 + i * 1e-3, arbitration_id=0x181 + i % 2,
+                                   data=bytes([i] * (i % 9)), is_extended_id=False), i % 3 == 0)
+    trace.flush()
+    assert len(list(can.LogReader(tmp_path / "t.asc"))) == 20  # complete before close, too
+    trace.close()
+    frames = list(can.LogReader(tmp_path / "t.asc"))
+    assert trace.frames == {"tx": 7, "rx": 13}
+    assert [f.is_rx for f in frames] == [i % 3 != 0 for i in range(20)]
+    assert [bytes(f.data) for f in frames] == [bytes([i] * (i % 9)) for i in range(20)]

@@ -1,0 +1,27 @@
+"""Line fits recover slope and intercept with honest standard errors."""
+
+import numpy as np
+import pytest
+
+from models.fits import fit_line
+
+
+def test_exact_line_has_zero_uncertainty() -> None:
+    x = np.linspace(0.0, 1.0, 11)
+    fit = fit_line(x, 3.0 * x - 2.0)
+    assert fit.slope == pytest.approx(3.0) and fit.intercept == pytest.approx(-2.0)
+    assert fit.slope_stderr == pytest.approx(0.0, abs=1e-12) and fit.samples == 11
+
+
+def test_standard_error_matches_the_scatter_of_repeated_fits() -> None:
+    rng = np.random.default_rng(1)
+    x = np.linspace(0.0, 2.0, 50)
+    fits = [fit_line(x, 1.5 * x + 0.2 + rng.normal(0.0, 0.1, x.size)) for _ in range(400)]
+    slopes = np.array([f.slope for f in fits])
+    assert slopes.mean() == pytest.approx(1.5, abs=0.01)
+    assert np.mean([f.slope_stderr for f in fits]) == pytest.approx(slopes.std(), rel=0.1)
+
+
+def test_too_few_points() -> None:
+    with pytest.raises(ValueError, match=">= 3 matching points"):
+        fit_line(np.array([0.0, 1.0]), np.array([0.0, 1.0]))

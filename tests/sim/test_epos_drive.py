@@ -1,0 +1,345 @@
+"""Virtual EPOS4: CiA 402 states, modes, limits, faults, quick stop, homing and profiles.
+
+A raw master writes objects by SDO (acting at once) and sends SYNC; the drive sits on a free
+motor (J = 1e-5 kg m^2) of the shipped EPOS4-style EDS (4096 increments/rev, 0.5 N m rated).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from protocols.cia402 import Mode, State, state_from_statusword
+from protocols.emcy import decode_emcy
+from protocols.nmt import NmtCommand
+from protocols.sdo import SdoAbortCode
+from protocols.units import DriveUnits
+from sim.epos.drive import EposDrive
+from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
+
+NODE = 1
+UNITS = DriveUnits(4096, 500_000)
+
+
+def _bench(make_bench, **params):
+    """Raw master on a started drive over a free motor with `params`."""
+    raw = make_bench([EposDrive(NODE, "motor1")], FreeMotorPlant([FreeMotorParams(**params)]))
+    raw.nmt(NmtCommand.START, NODE)
+    return raw
+
+
+@pytest.fixture
+def raw(make_bench):
+    return _bench(make_bench)
+
+
+def _state(raw) -> State:
+    return state_from_statusword(raw.read(NODE, 0x6041))
+
+
+def _enable(raw, mode: Mode) -> None:
+    raw.write(NODE, 0x6060, 0, mode, 1)
+    for controlword in (0x06, 0x07, 0x0F):
+        raw.write(NODE, 0x6040, 0, controlword, 2)
+    assert _state(raw) is State.OPERATION_ENABLED
+
+
+def _emcy_codes(raw) -> list[int]:
+    return [decode_emcy(bytes(m.data)).error_code for m in raw.frames
+            if m.arbitration_id == 0x80 + NODE]
+
+
+def test_state_machine_acts_on_each_sdo_write_at_once(raw):
+    assert raw.read(NODE, 0x6041) == 0x0240
+    for controlword, state, word in ((0x06, State.READY_TO_SWITCH_ON, 0x0221),
+                                     (0x07, State.SWITCHED_ON, 0x0223),
+                                     (0x0F, State.OPERATION_ENABLED, None),
+                                     (0x07, State.SWITCHED_ON, 0x0223),
+                                     (0x00, State.SWITCH_ON_DISABLED, 0x0240)):
+        raw.write(NODE, 0x6040, 0, controlword, 2)
+        assert _state(raw) is state
+        assert word is None or raw.read(NODE, 0x6041) == word
+
+
+def test_modes_display_and_supported_modes(raw):
+    assert raw.read(NODE, 0x6502) == 0x3A5
+    for mode in (Mode.CST, Mode.CSV, Mode.CSP, Mode.PPM, Mode.PVM, Mode.HMM):
+        raw.write(NODE, 0x6060, 0, mode, 1)
+        assert raw.read(NODE, 0x6061) == mode
+    assert raw.abort_code(raw.write, NODE, 0x6060, 0, 2, 1) == SdoAbortCode.VALUE_RANGE_EXCEEDED
+    assert raw.read(NODE, 0x6061) == Mode.HMM
+
+
+def test_a_disabled_drive_applies_no_torque(raw):
+    raw.write(NODE, 0x6060, 0, Mode.CST, 1)
+    raw.write(NODE, 0x6071, 0, 500, 2, signed=True)
+    for controlword in (0x06, 0x07):
+        raw.write(NODE, 0x6040, 0, controlword, 2)
+    raw.sync(50)
+    assert raw.sim.plant.axis_velocity_rad_s(0) == 0.0 and raw.read(NODE, 0x6077) == 0
+
+
+def test_cst_torque_is_limited_by_max_torque(raw):
+    _enable(raw, Mode.CST)
+    raw.write(NODE, 0x6071, 0, 20, 2, signed=True)  # 10 mN m
+    raw.sync(20)
+    assert raw.read(NODE, 0x6077, signed=True) == 20
+    raw.write(NODE, 0x6072, 0, 10, 2)
+    raw.sync(5)
+    assert raw.read(NODE, 0x6077, signed=True) == 10
+    assert raw.read(NODE, 0x6041) & 0x0800  # internal limit active
+    # J dv/dt = tau - 1 mN m Coulomb friction (viscous negligible), J = 1e-5 kg m^2:
+    # 20 ms at 10 mN m, then 5 ms at 5 mN m: 18 + 2 rad/s
+    velocity_rpm = raw.read(NODE, 0x606C, signed=True)
+    assert UNITS.rpm_to_rad_s(velocity_rpm) == pytest.approx(20.0, rel=0.03)
+
+
+def test_csv_reaches_its_velocity_and_reports_it_in_rpm(raw):
+    _enable(raw, Mode.CSV)
+    raw.write(NODE, 0x60FF, 0, 3000, 4, signed=True)
+    raw.sync(300)
+    assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(3000, abs=15)
+
+
+def test_csp_follows_a_ramp_and_faults_on_a_following_error(raw):
+    drive = raw.sim.device(NODE)
+    _enable(raw, Mode.CSP)
+    for k in range(1, 201):
+        drive.node.store.set(0x607A, 0, 40 * k)  # 40 increments per ms: 58.6 rpm
+        raw.sync()
+    raw.sync(100)
+    assert raw.read(NODE, 0x6064, signed=True) == pytest.approx(8000, abs=5)
+    raw.write(NODE, 0x6065, 0, 500, 4)
+    drive.node.store.set(0x607A, 0, 20000)
+    raw.sync(3)
+    assert _state(raw) is State.FAULT and raw.read(NODE, 0x603F) == 0x8611
+    assert _emcy_codes(raw) == [0x8611] and raw.read(NODE, 0x1001) & 0x01
+
+
+def test_targets_outside_the_software_limits_fault(raw):
+    drive = raw.sim.device(NODE)
+    raw.write(NODE, 0x607D, 1, -1000, 4, signed=True)
+    raw.write(NODE, 0x607D, 2, 1000, 4, signed=True)
+    _enable(raw, Mode.CSP)
+    drive.node.store.set(0x607A, 0, 900)
+    raw.sync(5)
+    assert _state(raw) is State.OPERATION_ENABLED
+    drive.node.store.set(0x607A, 0, 1100)
+    raw.sync()
+    assert _state(raw) is State.FAULT and raw.read(NODE, 0x603F) == 0x8A82
+    assert _emcy_codes(raw) == [0x8A82]
+    raw.write(NODE, 0x6040, 0, 0x00, 2)
+    raw.write(NODE, 0x6040, 0, 0x80, 2)  # fault reset on the rising edge of bit 7
+    assert _state(raw) is State.SWITCH_ON_DISABLED and raw.read(NODE, 0x603F) == 0
+    assert _emcy_codes(raw) == [0x8A82, 0x0000]
+    _enable(raw, Mode.PPM)
+    raw.write(NODE, 0x607A, 0, -2000, 4, signed=True)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    assert _state(raw) is State.FAULT and _emcy_codes(raw)[-1] == 0x8A82
+
+
+@pytest.mark.parametrize(("option", "final"), [(6, State.QUICK_STOP_ACTIVE),
+                                               (2, State.SWITCH_ON_DISABLED)])
+def test_quick_stop_brakes_with_6085(raw, option, final):
+    raw.write(NODE, 0x605A, 0, option, 2, signed=True)
+    raw.write(NODE, 0x6085, 0, 20000, 4)  # rpm/s
+    _enable(raw, Mode.CSV)
+    raw.write(NODE, 0x60FF, 0, 2000, 4, signed=True)
+    raw.sync(300)
+    raw.write(NODE, 0x6040, 0, 0x0B, 2)  # quick stop
+    assert _state(raw) is State.QUICK_STOP_ACTIVE
+    raw.sync(95)  # 2000 rpm at 20000 rpm/s: 100 ms
+    assert _state(raw) is State.QUICK_STOP_ACTIVE
+    assert 0 < raw.read(NODE, 0x606C, signed=True) < 200
+    raw.sync(15)
+    assert _state(raw) is final
+    assert abs(raw.read(NODE, 0x606C, signed=True)) < 10
+    if final is State.QUICK_STOP_ACTIVE:
+        assert raw.read(NODE, 0x6041) & 0x0400  # target reached: standing still
+
+
+def test_homing_on_the_current_position(raw):
+    _enable(raw, Mode.CST)
+    raw.write(NODE, 0x6071, 0, 10, 2, signed=True)
+    raw.sync(50)
+    raw.write(NODE, 0x6071, 0, 0, 2, signed=True)
+    assert raw.read(NODE, 0x6064, signed=True) > 100
+    raw.write(NODE, 0x6098, 0, 37, 1)
+    raw.write(NODE, 0x6060, 0, Mode.HMM, 1)
+    assert raw.read(NODE, 0x6041) & 0x1400 == 0x0400  # not started
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    assert raw.read(NODE, 0x6041) & 0x1400 == 0x1400  # homing attained, target reached
+    raw.sync()
+    assert abs(raw.read(NODE, 0x6064, signed=True)) < 10
+    assert raw.abort_code(raw.write, NODE, 0x6098, 0, 1, 1) == SdoAbortCode.VALUE_RANGE_EXCEEDED
+
+
+def test_homing_on_a_hard_stop_by_current_threshold(make_bench):
+    raw = _bench(make_bench, stop_low_rad=-2.0)
+    raw.write(NODE, 0x6098, 0, -4 & 0xFF, 1)
+    raw.write(NODE, 0x6099, 1, 300, 4)  # rpm
+    _enable(raw, Mode.HMM)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    cycles = 0
+    while raw.read(NODE, 0x6041) & 0x1000 == 0:
+        raw.sync()
+        cycles += 1
+        assert cycles < 1000, "homing did not finish"
+    # 2 rad at 300 rpm (31.4 rad/s) after a 1000 rpm/s ramp: about 0.22 s to the stop
+    assert 150 < cycles < 400
+    assert raw.sim.plant.axis_position_rad(0) == pytest.approx(-2.0, abs=1e-3)
+    raw.sync()
+    assert abs(raw.read(NODE, 0x6064, signed=True)) <= 2
+    assert raw.sim.device(NODE).loops.demand_nm == pytest.approx(0.0, abs=0.06)
+
+
+def test_ppm_trapezoid_reaches_its_target_with_the_setpoint_handshake(raw):
+    raw.write(NODE, 0x6081, 0, 600, 4)  # rpm: 62.8 rad/s
+    raw.write(NODE, 0x6083, 0, 6000, 4)  # rpm/s: 628 rad/s^2
+    raw.write(NODE, 0x6084, 0, 6000, 4)
+    _enable(raw, Mode.PPM)
+    target = 10 * 4096  # 10 revolutions: 62.8 rad
+    raw.write(NODE, 0x607A, 0, target, 4, signed=True)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    assert raw.read(NODE, 0x6041) & 0x1400 == 0x1000  # acknowledged, moving
+    raw.write(NODE, 0x6040, 0, 0x0F, 2)
+    assert raw.read(NODE, 0x6041) & 0x1000 == 0
+    cycles = 0
+    while not raw.read(NODE, 0x6041) & 0x0400:
+        raw.sync()
+        cycles += 1
+        assert cycles < 3000, "target not reached"
+    # trapezoid: 0.1 s ramp up and down, 62.8 rad at 62.8 rad/s: 1.1 s in all
+    assert cycles == pytest.approx(1100, abs=5)
+    raw.sync(50)
+    assert raw.read(NODE, 0x6064, signed=True) == pytest.approx(target, abs=10)
+    raw.write(NODE, 0x607A, 0, -4096, 4, signed=True)
+    raw.write(NODE, 0x6040, 0, 0x5F, 2)  # relative move
+    raw.write(NODE, 0x6040, 0, 0x0F, 2)
+    raw.sync(600)
+    assert raw.read(NODE, 0x6064, signed=True) == pytest.approx(target - 4096, abs=10)
+
+
+def _ppm_setpoint(raw, target: int, controlword: int = 0x1F) -> None:
+    raw.write(NODE, 0x607A, 0, target, 4, signed=True)
+    raw.write(NODE, 0x6040, 0, controlword, 2)
+    raw.write(NODE, 0x6040, 0, 0x0F | controlword & 0x100, 2)
+
+
+def _position(raw) -> int:
+    return raw.read(NODE, 0x6064, signed=True)
+
+
+def test_ppm_buffers_a_setpoint_or_changes_at_once(raw):
+    # EDS defaults 1000 rpm, 10000 rpm/s: 68267 increments/s after a 0.1 s ramp
+    _enable(raw, Mode.PPM)
+    _ppm_setpoint(raw, 20_000)  # about 0.39 s
+    raw.sync(50)
+    _ppm_setpoint(raw, 10_000)  # buffered: the first move completes first
+    raw.sync(335)
+    assert _position(raw) > 19_500
+    raw.sync(400)
+    assert _position(raw) == pytest.approx(10_000, abs=10)
+    _ppm_setpoint(raw, 40_000)
+    raw.sync(50)
+    _ppm_setpoint(raw, 0, controlword=0x3F)  # change set immediately
+    peak = 0
+    for _ in range(100):
+        raw.sync()
+        peak = max(peak, _position(raw))
+    assert peak < 15_000  # turned back well before 40 000
+    raw.sync(500)
+    assert _position(raw) == pytest.approx(0, abs=10)
+
+
+def test_ppm_halt_brakes_and_release_resumes(raw):
+    _enable(raw, Mode.PPM)
+    _ppm_setpoint(raw, 40_000)  # about 0.69 s
+    raw.sync(100)
+    raw.write(NODE, 0x6040, 0, 0x10F, 2)  # halt: 0.1 s to stand still
+    raw.sync(150)
+    halted = _position(raw)
+    assert raw.read(NODE, 0x6041) & 0x0400 and 0 < halted < 40_000
+    assert abs(raw.read(NODE, 0x606C, signed=True)) < 5
+    raw.sync(50)
+    assert _position(raw) == halted
+    raw.write(NODE, 0x6040, 0, 0x0F, 2)
+    raw.sync(700)
+    assert _position(raw) == pytest.approx(40_000, abs=10)
+
+
+def test_dropping_the_homing_start_bit_interrupts_homing(make_bench):
+    raw = _bench(make_bench, stop_high_rad=5.0)
+    raw.write(NODE, 0x6098, 0, -3 & 0xFF, 1)
+    _enable(raw, Mode.HMM)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    raw.sync(100)
+    assert raw.read(NODE, 0x6041) & 0x1400 == 0  # in progress
+    raw.write(NODE, 0x6040, 0, 0x0F, 2)
+    assert raw.read(NODE, 0x6041) & 0x1400 == 0x0400  # interrupted
+    raw.sync(200)
+    assert abs(raw.read(NODE, 0x606C, signed=True)) < 5
+
+
+def test_pvm_ramps_to_its_velocity(raw):
+    raw.write(NODE, 0x6083, 0, 10000, 4)
+    _enable(raw, Mode.PVM)
+    raw.write(NODE, 0x60FF, 0, 1000, 4, signed=True)
+    raw.sync(50)
+    assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(500, abs=30)
+    raw.sync(100)
+    assert raw.read(NODE, 0x6041) & 0x0400
+    assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(1000, abs=10)
+
+
+def test_reset_node_disables_the_drive_and_restarts_counting(raw):
+    drive = raw.sim.device(NODE)
+    _enable(raw, Mode.CSV)
+    raw.write(NODE, 0x60FF, 0, 600, 4, signed=True)
+    raw.sync(200)
+    raw.nmt(NmtCommand.RESET_NODE, NODE)
+    assert _state(raw) is State.SWITCH_ON_DISABLED
+    assert raw.read(NODE, 0x6060) == 1 and raw.read(NODE, 0x60FF) == 0
+    assert abs(raw.read(NODE, 0x6064, signed=True)) < 5
+    raw.sync(5)
+    assert drive.torque_nm(1e-4) == 0.0
+
+
+def test_position_actual_wraps_round_the_integer32_range(raw):
+    raw.sim.plant.set_state(0, 2.0 * math.pi * (2**31 + 100) / 4096)
+    raw.sync()
+    assert raw.read(NODE, 0x6064, signed=True) == -(2**31) + 100
+
+
+def test_a_drive_from_the_reference_dcf_boots_answers_and_runs(make_bench, reference_dcf):
+    drive = EposDrive(NODE, 0, od_path=reference_dcf)
+    raw = make_bench([drive], FreeMotorPlant([FreeMotorParams(stop_high_rad=3.0)]))
+    assert [(m.arbitration_id, bytes(m.data)) for m in raw.frames] == [(0x701, b"\x00")]
+    assert raw.read(NODE, 0x1018, 1) == 0xFB  # maxon
+    assert raw.upload(NODE, 0x1008).startswith(b"EPOS4")
+    assert not drive.node.store.has(0x1006)
+    raw.write(NODE, 0x60C2, 1, 2, 1)
+    raw.write(NODE, 0x60C2, 2, -3 & 0xFF, 1)  # 2 * 10^-3 s per SYNC
+    raw.nmt(NmtCommand.START, NODE)
+    _enable(raw, Mode.CSV)
+    raw.write(NODE, 0x60FF, 0, -500, 4, signed=True)
+    frames = raw.sync(100)
+    assert raw.sim.plant.time_s == pytest.approx(0.2)
+    assert {m.arbitration_id for m in frames} >= {0x181}
+    assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(-500, abs=10)
+    # homing -3 against the stop at 3 rad: 0x30B2 threshold (mA) with 0x3001:05 (uN m/A),
+    # then 0x30B1 increments back off the stop; the home position 0x30B0 is 0
+    increments_per_rad = drive.increments_per_rev / (2 * math.pi)
+    raw.write(NODE, 0x30B1, 0, round(0.5 * increments_per_rad), 4, signed=True)
+    raw.write(NODE, 0x6098, 0, -3 & 0xFF, 1)
+    raw.write(NODE, 0x6099, 1, 600, 4)  # rpm
+    raw.write(NODE, 0x6060, 0, Mode.HMM, 1)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    for _ in range(2000):
+        raw.sync()
+        if raw.read(NODE, 0x6041) & 0x1400 == 0x1400:
+            break
+    assert raw.read(NODE, 0x6041) & 0x1400 == 0x1400
+    assert raw.sim.plant.axis_position_rad(0) == pytest.approx(2.5, abs=0.01)
+    assert abs(raw.read(NODE, 0x6064, signed=True)) <= 10

@@ -1,0 +1,158 @@
+"""SimBench: lock-step cycle, determinism, cycle period, fault injection, plant limits, serve."""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+
+import can
+import pytest
+
+from protocols.cia402 import Mode, State
+from protocols.emcy import decode_emcy
+from protocols.nmt import NmtCommand
+from sim.epos.drive import EposDrive
+from sim.faults import FaultInjection, FaultKind
+from sim.plant import PlantLimitError
+from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
+from sim.simbench import SimBench
+
+
+def _drives_bench(make_bench, count=1, **kwargs):
+    drives = [EposDrive(n, n - 1) for n in range(1, count + 1)]
+    raw = make_bench(drives, FreeMotorPlant([FreeMotorParams()] * count), **kwargs)
+    for n in range(1, count + 1):
+        raw.write(n, 0x6060, 0, Mode.CSP, 1)
+        raw.write(n, 0x1017, 0, 10, 2)
+    raw.nmt(NmtCommand.START)
+    return raw, drives
+
+
+def _run_csp_script(raw, count: int, cycles: int) -> list[tuple[int, bytes]]:
+    """Enable every drive by RPDO, then a position ramp per drive; every frame the bench sent."""
+    for k in range(cycles):
+        for n in range(1, count + 1):
+            controlword = (0x06, 0x07)[k] if k < 2 else 0x0F
+            raw.exchange(0x200 + n, struct.pack("<Hh", controlword, 0))
+            raw.exchange(0x300 + n, struct.pack("<i", 25 * n * max(k - 3, 0)))
+        raw.sync()
+    return [(m.arbitration_id, bytes(m.data)) for m in raw.frames]
+
+
+def test_lock_step_is_deterministic(make_bench, channel):
+    runs = []
+    for _ in range(2):
+        raw, drives = _drives_bench(make_bench, count=3)
+        runs.append(_run_csp_script(raw, 3, 300))
+        assert all(d.state is State.OPERATION_ENABLED for d in drives)
+        raw.bus.shutdown()
+        raw.sim.bus.shutdown()
+    assert runs[0] == runs[1]
+    tpdos = [f for f in runs[0] if f[0] == 0x181]
+    assert len(tpdos) == 300
+    assert struct.unpack("<Hi", tpdos[-1][1])[1] == pytest.approx(25 * 296, abs=30)
+    heartbeats = [f for f in runs[0] if f == (0x701, b"\x05")]
+    assert len(heartbeats) == 30  # 10 ms on the simulated time base, 300 ms simulated
+
+
+def test_cycle_period_comes_from_0x1006(make_bench):
+    raw, _ = _drives_bench(make_bench)
+    raw.write(1, 0x1006, 0, 2500, 4)
+    raw.sync(4)
+    assert raw.sim.plant.time_s == pytest.approx(0.010)
+    assert raw.sim.time_ns == 10_000_000
+    raw.write(1, 0x1006, 0, 0, 4)  # unset: the bench default, 1 ms
+    raw.sync(2)
+    assert raw.sim.time_ns == 12_000_000
+
+
+def test_silent_node_stops_answering(make_bench):
+    raw, _ = _drives_bench(make_bench, faults=[FaultInjection(FaultKind.SILENT, 1, at_s=0.005)])
+    assert {m.arbitration_id for m in raw.sync(4)} == {0x181, 0x281}
+    assert raw.sync(2) == []
+    assert raw.exchange(0x601, bytes((0x40, 0x00, 0x10, 0, 0, 0, 0, 0))) == []
+
+
+def test_heartbeat_stop_leaves_the_pdos_running(make_bench):
+    raw, _ = _drives_bench(make_bench)
+    raw.sim.inject(FaultInjection("heartbeat_stop", 1, at_s=0.025))
+    ids = [m.arbitration_id for _ in range(50) for m in raw.sync()]
+    assert ids.count(0x701) == 2 and ids.count(0x181) == 50
+
+
+def test_injected_drive_fault_sends_its_emcy(make_bench):
+    fault = FaultInjection(FaultKind.DRIVE_FAULT, 1, at_s=0.003, emcy_code=0x2310)
+    raw, drives = _drives_bench(make_bench, faults=[fault])
+    raw.sync(5)
+    emcys = [decode_emcy(bytes(m.data)) for m in raw.frames if m.arbitration_id == 0x81]
+    assert [e.error_code for e in emcys] == [0x2310] and drives[0].state is State.FAULT
+    assert raw.read(1, 0x603F) == 0x2310 and raw.read(1, 0x1001) == 0x03
+
+
+class _Fenced(FreeMotorPlant):
+    """A free motor that may not pass 1 rad."""
+
+    def step(self, dt_s, torques_nm):
+        super().step(dt_s, torques_nm)
+        if self.axis_position_rad(0) > 1.0:
+            raise PlantLimitError("fence hit", axis=0, emcy_code=0x8A81)
+
+
+def test_plant_limit_faults_the_drive_of_its_axis(make_bench):
+    drive = EposDrive(1, 0)
+    raw = make_bench([drive], _Fenced([FreeMotorParams()]))
+    raw.nmt(NmtCommand.START)
+    raw.write(1, 0x6060, 0, Mode.CSV, 1)
+    raw.write(1, 0x60FF, 0, 600, 4, signed=True)
+    for controlword in (0x06, 0x07, 0x0F):
+        raw.write(1, 0x6040, 0, controlword, 2)
+    raw.sync(200)
+    assert drive.state is State.FAULT
+    emcys = [decode_emcy(bytes(m.data)).error_code for m in raw.frames
+             if m.arbitration_id == 0x81]
+    assert emcys == [0x8A81]
+
+
+def test_bench_rejects_inconsistent_devices(channel):
+    bus = can.Bus(interface="virtual", channel=channel)
+    try:
+        plant = FreeMotorPlant([FreeMotorParams()] * 2)
+        with pytest.raises(ValueError, match="share a node-ID"):
+            SimBench(bus, [EposDrive(1, 0), EposDrive(1, 1)], plant)
+        with pytest.raises(ValueError, match="same plant axis"):
+            SimBench(bus, [EposDrive(1, 0), EposDrive(2, 0)], plant)
+        with pytest.raises(ValueError, match="not on the bench"):
+            SimBench(bus, [EposDrive(1, 0)], plant, faults=[FaultInjection("silent", 9)])
+        with pytest.raises(ValueError, match="no axis"):
+            SimBench(bus, [EposDrive(1, "motor7")], plant)
+        with pytest.raises(ValueError, match="negative"):
+            FaultInjection("silent", 1, at_s=-1.0)
+        with pytest.raises(ValueError, match="'unplugged' is not a valid FaultKind"):
+            FaultInjection("unplugged", 1)
+    finally:
+        bus.shutdown()
+
+
+def test_serve_in_real_time_beats_on_the_wall_clock(channel):
+    master = can.Bus(interface="virtual", channel=channel)
+    sim_bus = can.Bus(interface="virtual", channel=channel)
+    drive = EposDrive(1, 0)
+    drive.node.store.commission(0x1017, 0, 20)  # ms
+    sim = SimBench(sim_bus, [drive], FreeMotorPlant([FreeMotorParams()]), realtime=True)
+    stop = threading.Event()
+    server = threading.Thread(target=sim.serve, args=(stop,))
+    server.start()
+    try:
+        time.sleep(0.25)
+    finally:
+        stop.set()
+        server.join(timeout=2.0)
+        beats = []
+        while (msg := master.recv(0.0)) is not None:
+            beats.append(msg)
+        master.shutdown()
+        sim_bus.shutdown()
+    assert not server.is_alive()
+    assert [bytes(m.data) for m in beats[:2]] == [b"\x00", b"\x7f"]  # boot-up, heartbeat
+    assert 8 <= len(beats) - 1 <= 13
