@@ -18,19 +18,21 @@ The bitrate is 1 Mbit/s unless the spec or python-can's configuration says other
 """
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import can
 
 from bench.literal import parse_literal
+from protocols.errors import BadInputError, RunAbortedError
 
 DEFAULT_BITRATE = 1_000_000
 
 
-class BusSpecError(ValueError):
+class BusSpecError(BadInputError):
     """A bus spec string that names no usable python-can interface and channel."""
 
 
-class BusOpenError(RuntimeError):
+class BusOpenError(RunAbortedError):
     """A well-formed bus spec whose bus python-can could not open."""
 
 
@@ -44,7 +46,7 @@ class BusSpec:
     options: dict[str, object] = field(default_factory=dict)
     context: str | None = None
 
-    def bus_kwargs(self, bitrate: int) -> dict[str, object]:
+    def bus_kwargs(self, bitrate: int) -> dict[str, Any]:
         """Keyword arguments for `can.Bus`; `bitrate` (bit/s) unless the spec sets its own."""
         if self.interface is None:
             config = dict(can.util.load_config(context=self.context))

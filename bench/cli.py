@@ -2,6 +2,8 @@
 
 Exit codes: 0 PASS, 1 FAIL (a limit failed), 2 bad input, 3 aborted (fault, lost node,
 interrupt). Every error is one line on stderr naming the problem, never a traceback.
+Each command imports what it needs when it runs, so `bench --help`, `bench list` and
+`bench show` answer at once.
 """
 
 from __future__ import annotations
@@ -12,17 +14,14 @@ import sys
 from collections.abc import Sequence
 from importlib.metadata import version
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
-from pydantic import BaseModel
-
-from bench import index
-from bench.run_record import Outcome
-from bench.session import ABORTS, BAD_INPUT, RunRequest, run_procedure, serve_sim
 from procedures.registry import PROCEDURES, get_procedure
+from protocols.errors import EXIT_BAD_INPUT, EXIT_PASS, StiffBenchError
 
-EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
-EXIT_CODES = {Outcome.PASS: EXIT_PASS, Outcome.FAIL: EXIT_FAIL, Outcome.ABORTED: EXIT_ABORTED}
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+
 DEFAULT_OUT = Path("runs")
 
 
@@ -69,8 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _list() -> int:
     width = max(len(name) for name in PROCEDURES)
-    for name, cls in PROCEDURES.items():
-        print(f"{name:<{width}}  [{cls.default_bench}]  {cls.description}")
+    bench_width = max(len(entry.default_bench) for entry in PROCEDURES.values()) + 2
+    for name, entry in PROCEDURES.items():
+        print(f"{name:<{width}}  {'[' + entry.default_bench + ']':<{bench_width}}  "
+              f"{entry.description}")
     return EXIT_PASS
 
 
@@ -79,6 +80,8 @@ _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 def _parameter_lines(model: type[BaseModel], prefix: str = "") -> list[str]:
     """One line per parameter of `model` (nested models flattened to dotted keys)."""
+    from pydantic import BaseModel
+
     lines = []
     for name, field in model.model_fields.items():
         default = field.get_default(call_default_factory=True)
@@ -94,8 +97,9 @@ def _parameter_lines(model: type[BaseModel], prefix: str = "") -> list[str]:
 
 
 def _show(name: str) -> int:
-    cls = get_procedure(name)
-    print(f"{cls.name}: {cls.description}\ndefault bench: {cls.default_bench}\n"
+    entry = get_procedure(name)
+    cls = entry.load()
+    print(f"{entry.name}: {entry.description}\ndefault bench: {entry.default_bench}\n"
           f"\nparameters (--set procedure.KEY=VALUE):")
     print("\n".join(_parameter_lines(cls.parameters)))
     print("\nmeasurements (unit) [low, high]:")
@@ -106,6 +110,8 @@ def _show(name: str) -> int:
 
 
 def _runs(out_dir: Path) -> int:
+    from bench import index
+
     runs = index.list_runs(out_dir)
     if not runs:
         print(f"no runs indexed in {out_dir}")
@@ -117,10 +123,14 @@ def _runs(out_dir: Path) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from bench.run_record import EXIT_CODES, Outcome
+    from bench.session import RunRequest, run_procedure
+
     request = RunRequest(procedure=args.procedure, config_file=args.config,
                          sets=tuple(args.sets), bus=args.bus, out_dir=args.out,
                          seed=args.seed, realtime=args.realtime)
     record, folder = run_procedure(request, stdin=sys.stdin, stderr=sys.stderr)
+    assert record.outcome is not None  # run_procedure finishes every record it returns
     print(f"{record.outcome} {record.procedure} {folder.path}")
     if record.outcome is not Outcome.PASS:
         print(f"bench: {str(record.outcome).lower()}: {record.reason}", file=sys.stderr)
@@ -138,6 +148,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "runs":
             return _runs(args.out)
         if args.command == "sim":
+            from bench.session import serve_sim
+
             serve_sim(args.bench, config_file=args.config, sets=tuple(args.sets),
                       bus=args.bus, seed=args.seed, realtime=args.realtime, ready=sys.stdout)
             return EXIT_PASS
@@ -145,12 +157,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output cut short by `head` or a pager: not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_PASS
-    except (*BAD_INPUT, OSError) as error:
+    except StiffBenchError as error:
+        word = "error" if error.exit_code == EXIT_BAD_INPUT else "aborted"
+        print(f"bench: {word}: {error}", file=sys.stderr)
+        return error.exit_code
+    except OSError as error:
         print(f"bench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ABORTS as error:
-        print(f"bench: aborted: {error}", file=sys.stderr)
-        return EXIT_ABORTED
 
 
 if __name__ == "__main__":

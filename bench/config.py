@@ -13,7 +13,7 @@ import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -21,12 +21,15 @@ from bench.busspec import DEFAULT_BITRATE
 from bench.literal import parse_literal
 from bench.tomlwrite import dumps
 from protocols.emcy import GENERIC_ERROR
+from protocols.errors import BadInputError
 from sim.faults import FaultKind
+
+Model = TypeVar("Model", bound=BaseModel)
 
 SECTIONS = ("bench", "nodes", "plant", "procedure", "sim")
 
 
-class ConfigError(ValueError):
+class ConfigError(BadInputError):
     """A config file, `--set` or value that cannot make a valid run configuration."""
 
 
@@ -166,7 +169,7 @@ def _describe(error: Mapping[str, Any], prefix: str) -> str:
     return f"'{key}' = {error['input']!r}: {problem}"
 
 
-def validate_section(model: type[BaseModel], data: object, prefix: str) -> BaseModel:
+def validate_section(model: type[Model], data: object, prefix: str) -> Model:
     """`data` validated by `model`; the first error becomes a one-line ConfigError."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"'{prefix}' = {data!r}: must be a table")
@@ -209,7 +212,7 @@ def _validate_node(name: str, node: object, node_models: Mapping[str, type[BaseM
     if not isinstance(node, Mapping):
         raise ConfigError(f"'{prefix}' = {node!r}: must be a table")
     kind = node.get("kind")
-    if kind not in node_models:
+    if not isinstance(kind, str) or kind not in node_models:
         kinds = ", ".join(node_models)
         if kind is None:
             raise ConfigError(f"missing key '{prefix}.kind' (one of {kinds})")

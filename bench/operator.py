@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Protocol, TextIO
 
+from protocols.errors import RunAbortedError
 from sim.plant import Plant
 
 
-class OperatorError(RuntimeError):
+class OperatorError(RunAbortedError):
     """No operator answered a prompt (stdin closed)."""
 
 

@@ -123,7 +123,7 @@ def render_report(record: RunRecord, sections: Sequence[ReportSection] = ()) -> 
     if isinstance(stats, Mapping):
         parts.append("<h2>Cycles</h2>" + _table(_mapping_table("value", stats)))
     if record.bus_load:
-        parts.append("<h2>Bus</h2>" + _table(_mapping_table("value", jsonable(record.bus_load))))
+        parts.append("<h2>Bus</h2>" + _table(_mapping_table("value", record.bus_load)))
     parts.extend(_section(s) for s in sections)
     title = html.escape(f"{record.procedure} {record.run_id}")
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{title}</title>"

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from procedures.base import Measurement
+from protocols.errors import EXIT_ABORTED, EXIT_FAIL, EXIT_PASS
 
 
 class Outcome(enum.StrEnum):
@@ -21,6 +22,10 @@ class Outcome(enum.StrEnum):
     PASS = "PASS"
     FAIL = "FAIL"
     ABORTED = "ABORTED"
+
+
+EXIT_CODES = {Outcome.PASS: EXIT_PASS, Outcome.FAIL: EXIT_FAIL, Outcome.ABORTED: EXIT_ABORTED}
+"""The `bench run` exit code of each outcome."""
 
 
 @dataclass(frozen=True)

@@ -24,10 +24,9 @@ import can
 
 from bench import index
 from bench.benches.registry import BenchDefinition, SimulatedBench, get_bench
-from bench.busspec import BusOpenError, BusSpecError, open_bus, parse_bus_spec
+from bench.busspec import open_bus, parse_bus_spec
 from bench.clock import Clock, LockstepClock, RealtimeClock
 from bench.config import (
-    ConfigError,
     OpenSection,
     RunConfig,
     bench_name,
@@ -39,28 +38,19 @@ from bench.config import (
 )
 from bench.context import BenchContext
 from bench.node_kinds import NODE_MODELS, build_nodes
-from bench.operator import OperatorError, SimulatedOperator, TerminalOperator
+from bench.operator import SimulatedOperator, TerminalOperator
 from bench.progress import ProgressBar
 from bench.report import write_report
 from bench.run_folder import RunFolder
 from bench.run_record import RunRecord
 from bench.signal_recorder import SignalRecorder
 from bench.trace import TraceWriter
-from drivers.errors import CanopenError
 from drivers.network import MasterNetwork
-from procedures.base import Procedure, ProcedureAbortError
-from procedures.registry import UnknownProcedureError, get_procedure
-from protocols.busload import BusOverload
-from sim.plant import PlantLimitError
+from procedures.base import Procedure
+from procedures.registry import get_procedure
+from protocols.errors import StiffBenchError
 
 log = logging.getLogger(__name__)
-
-BAD_INPUT = (ConfigError, BusSpecError, UnknownProcedureError)
-"""Errors of the user's input: exit code 2, no run folder."""
-ABORTS = (CanopenError, BusOpenError, PlantLimitError, OperatorError, BusOverload,
-          ProcedureAbortError)
-"""Errors that abort a run: exit code 3, the folder says ABORTED with the reason."""
-
 
 class Interrupted(KeyboardInterrupt):
     """Ctrl-C or SIGTERM while a run or `bench sim` was going."""
@@ -134,7 +124,7 @@ def run_log(path: Path) -> Iterator[None]:
 def _abort_reason(error: BaseException) -> str:
     if isinstance(error, KeyboardInterrupt):
         return f"interrupted ({error.args[0] if error.args else 'Ctrl-C'})"
-    if isinstance(error, ABORTS):
+    if isinstance(error, StiffBenchError):
         return str(error)
     log.exception("internal error")
     return f"internal error: {type(error).__name__}: {error}"
@@ -143,16 +133,17 @@ def _abort_reason(error: BaseException) -> str:
 def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
                   ) -> tuple[RunRecord, RunFolder]:
     """Run one procedure end to end; bad input raises, everything after lands in the folder."""
-    procedure_cls = get_procedure(request.procedure)
-    definition, config = load_config(procedure_cls.default_bench, request.config_file,
+    entry = get_procedure(request.procedure)
+    procedure_cls = entry.load()
+    definition, config = load_config(entry.default_bench, request.config_file,
                                      request.sets, request.seed, procedure_cls.parameters)
     bus_spec = request.bus or config.bench.bus
     if bus_spec is not None:
         parse_bus_spec(bus_spec)
     started = datetime.now(UTC)
-    folder = RunFolder.create(request.out_dir, procedure_cls.name, started.astimezone())
+    folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
     folder.config.write_text(config.to_toml(), encoding="utf-8")
-    record = RunRecord(run_id=folder.run_id, procedure=procedure_cls.name,
+    record = RunRecord(run_id=folder.run_id, procedure=entry.name,
                        bench=definition.name, started_utc=started.isoformat(),
                        seed=config.sim.seed, simulated=bus_spec is None,
                        software_version=version("stiffbench"), bus=bus_spec or "in-process",
@@ -219,7 +210,7 @@ class _Run:
         nodes.configure()
         operator = (TerminalOperator(stdin, stderr) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
-        progress_bar = ProgressBar(stderr, self.procedure.name)
+        progress_bar = ProgressBar(stderr, self.record.procedure)
         sources = self.definition.sim_sources
         served = {} if self.sim is None or sources is None else sources(self.sim)
         ctx = BenchContext(procedure=self.procedure, params=config.procedure,
@@ -242,7 +233,7 @@ class _Run:
         try:
             self.procedure.teardown(ctx)
         except Exception:
-            log.exception("teardown of %s failed", self.procedure.name)
+            log.exception("teardown of %s failed", self.record.procedure)
             if reraise:
                 raise
 

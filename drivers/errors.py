@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from protocols.errors import RunAbortedError
 from protocols.sdo import abort_description
 
 
-class CanopenError(Exception):
+class CanopenError(RunAbortedError):
     """Base of every error the drivers raise about the bus or a device."""
 
 

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-Array = NDArray[np.float64]
+from models.arrays import Array, BoolArray, IntArray
 
 _FIRST_VERTEX_ANGLE_RAD = -5.0 * np.pi / 6.0   # V_1 at -150 deg, V_2 at -30 deg, V_3 at 90 deg
 _ARMIJO = 1e-4                                 # sufficient-decrease constant of the line search
@@ -51,8 +51,8 @@ class Equilibrium:
 
     position_m: Array          # (..., 2) end-effector position
     residual_n: Array          # (...,) |net force| at position_m
-    iterations: Array          # (...,) Newton iterations used
-    converged: Array           # (...,) bool, residual_n <= tolerance
+    iterations: IntArray       # (...,) Newton iterations used
+    converged: BoolArray       # (...,) residual_n <= tolerance
 
 
 @dataclass(frozen=True)
@@ -269,7 +269,8 @@ def equilibrium(p: CableRobotParams, l1: ArrayLike, l2: ArrayLike, x_guess: Arra
         net = np.einsum("...i,...ij->...j", f, u) + aw
         residual[active] = np.hypot(net[:, 0], net[:, 1])
         keep = (residual[active] > tol_n) & (iterations[active] < max_iter)
-        active, net, ap, ao, aw, ax = (v[keep] for v in (active, net, ap, ao, aw, ax))
+        active, net = active[keep], net[keep]
+        ap, ao, aw, ax = ap[keep], ao[keep], aw[keep], ax[keep]
         if active.size == 0:
             break
         step = _newton_step(_stiffness(k_taut[keep], f[keep], u[keep], d[keep]), net)

@@ -32,13 +32,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from models.arrays import Array
 from models.springs import FourBarSpring, SinhSpring, SpringElement
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -17,9 +17,10 @@ from typing import Any, ClassVar, Protocol
 from pydantic import BaseModel, ConfigDict
 
 from procedures.reporting import ReportSection
+from protocols.errors import RunAbortedError
 
 
-class ProcedureAbortError(RuntimeError):
+class ProcedureAbortError(RunAbortedError):
     """A procedure cannot go on safely (a node it needs is missing, a cable went slack, the
     tracker lost the marker): the run ends ABORTED with this one-line reason."""
 
@@ -96,11 +97,9 @@ class RunContext(Protocol):
 
 
 class Procedure:
-    """Base of every procedure. Subclasses set the class attributes and implement `run`."""
+    """Base of every procedure. Subclasses set the class attributes and implement `run`; its
+    name, default bench and description are its entry in procedures.registry."""
 
-    name: ClassVar[str]
-    description: ClassVar[str]
-    default_bench: ClassVar[str]
     parameters: ClassVar[type[ProcedureParameters]] = ProcedureParameters
     measurements: ClassVar[tuple[Measurement, ...]] = ()
 
@@ -110,7 +109,7 @@ class Procedure:
         for declared in cls.measurements:
             if declared.name == name:
                 return declared
-        raise KeyError(f"{cls.name}: measurement {name!r} is not declared")
+        raise KeyError(f"{cls.__name__}: measurement {name!r} is not declared")
 
     def run(self, ctx: RunContext) -> None:
         """The procedure's steps."""

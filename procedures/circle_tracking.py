@@ -77,9 +77,6 @@ def write_trajectories(path: Path, plans: dict[str, SliderTrajectory]) -> None:
 class CircleTracking(Procedure):
     """Plan soft and stiff, follow both with the sliders, compare tracker errors."""
 
-    name = "circle-tracking"
-    description = "soft vs stiffness-maximising circle tracking against the tracker"
-    default_bench = "cable-robot"
     parameters = CircleTrackingParameters
     measurements = (
         *(Measurement(f"{kind}_error_{run}{suffix}", "mm", low=0.0,

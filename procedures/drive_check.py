@@ -36,9 +36,6 @@ class DriveCheckParameters(ProcedureParameters):
 class DriveCheck(Procedure):
     """Enable, CSP move, CST push and brake on every drive; following error and response."""
 
-    name = "drive-check"
-    description = "enable every drive, short CSP move and CST push, check following error"
-    default_bench = "single-drive"
     parameters = DriveCheckParameters
     measurements = (
         Measurement("drives_enabled", "", low=1,

@@ -7,8 +7,21 @@ procedure builds them from what it measured, after its run, with matplotlib figu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from matplotlib.figure import Figure
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+
+def new_figure(**options: object) -> Figure:
+    """A matplotlib Figure (keyword options as Figure's, e.g. figsize in inches).
+
+    matplotlib is imported on the first figure, not with the procedure, so listing and
+    showing procedures does not pay for it.
+    """
+    from matplotlib.figure import Figure
+
+    return Figure(**options)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)

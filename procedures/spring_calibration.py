@@ -71,9 +71,6 @@ class CalibrationStep:
 class SpringCalibration(Procedure):
     """Clamped end-effector, stepped spring extensions, line fit per cable."""
 
-    name = "spring-calibration"
-    description = "spring rate and rest length of each cable with the in-line force sensor"
-    default_bench = "cable-robot"
     parameters = SpringCalibrationParameters
     measurements = (
         *(Measurement(f"spring_rate_{i}", "N/mm", low=0.0,

@@ -107,9 +107,6 @@ class StiffnessCheck:
 class StiffnessModulation(Procedure):
     """Plan per objective and mode, move there, measure K by perturbation forces."""
 
-    name = "stiffness-modulation"
-    description = "tension-only vs base-reconfigured stiffness optimisation, checked on the plant"
-    default_bench = "cable-robot"
     parameters = StiffnessModulationParameters
     measurements = (
         Measurement("isotropy_tension_only", "", low=1.0,

@@ -60,9 +60,6 @@ def measure_settling(ctx: RunContext, result: SettlingResult) -> None:
 class StiffnessSettling(Procedure):
     """Settling time and stiffness velocity at maximum activation, symmetric presets."""
 
-    name = "stiffness-settling"
-    description = "maximum to minimum stiffness and back at maximum motor activation"
-    default_bench = "vsa-hd"
     parameters = StiffnessSettlingParameters
     measurements = (
         Measurement("sigma_max_unloaded", "N m/rad",

@@ -60,9 +60,6 @@ def measure_deformation(ctx: RunContext, result: DeformationResult) -> None:
 class TorqueDeformation(Procedure):
     """Quasi-static torque cycles of the loaded link per preset; curves, fit, repeatability."""
 
-    name = "torque-deformation"
-    description = "torque-deflection and stiffness curves per preset, spring-model fit"
-    default_bench = "vsa-hd"
     parameters = TorqueDeformationParameters
     measurements = DEFORMATION_MEASUREMENTS
 

@@ -57,9 +57,6 @@ class VsaDatasheetParameters(ActuatorParameters):
 class VsaDatasheet(Procedure):
     """Table I of the VSA-HD: torque, stiffness, stiffness velocity and speed figures."""
 
-    name = "vsa-datasheet"
-    description = "VSA-HD datasheet (paper Table I): all figures, next to the paper's"
-    default_bench = "vsa-hd"
     parameters = VsaDatasheetParameters
     measurements = (*LIMIT_MEASUREMENTS, *DEFORMATION_MEASUREMENTS, *SETTLING_MEASUREMENTS)
 

@@ -9,10 +9,12 @@ first 5 and then every 4 further bits. An 8-byte base frame takes 111 + 24 = 135
 
 from collections.abc import Sequence
 
+from protocols.errors import RunAbortedError
+
 WARN_LOAD = 0.70  # fraction of the bus above which a schedule is flagged
 
 
-class BusOverload(Exception):  # noqa: N818 (the name the interface spec gives)
+class BusOverload(RunAbortedError):  # noqa: N818 (the name the interface spec gives)
     """A cyclic schedule needs more bits per cycle than the bus carries."""
 
 

@@ -3,6 +3,7 @@
 import math
 import operator
 import struct
+from typing import SupportsIndex
 
 BOOLEAN = 0x01
 INTEGER8 = 0x02
@@ -67,8 +68,8 @@ def type_name(data_type: int) -> str:
     return NAMES.get(data_type, f"0x{data_type:04X}")
 
 
-def value_range(data_type: int) -> tuple[int | float, int | float]:
-    """Inclusive (min, max) of a numeric type; floats give the finite range of the format."""
+def integer_range(data_type: int) -> tuple[int, int]:
+    """Inclusive (min, max) of an integer type (BOOLEAN counts as 0..1)."""
     if data_type in SIGNED_TYPES:
         half = 1 << (8 * SIZES[data_type] - 1)
         return -half, half - 1
@@ -76,6 +77,13 @@ def value_range(data_type: int) -> tuple[int | float, int | float]:
         return 0, (1 << (8 * SIZES[data_type])) - 1
     if data_type == BOOLEAN:
         return 0, 1
+    raise ValueError(f"{type_name(data_type)} is not an integer type")
+
+
+def value_range(data_type: int) -> tuple[int | float, int | float]:
+    """Inclusive (min, max) of a numeric type; floats give the finite range of the format."""
+    if data_type in SIGNED_TYPES or data_type in UNSIGNED_TYPES or data_type == BOOLEAN:
+        return integer_range(data_type)
     if data_type == REAL32:
         largest = struct.unpack("<f", b"\xff\xff\x7f\x7f")[0]
         return -largest, largest
@@ -101,10 +109,9 @@ def encode_value(data_type: int, value: Value) -> bytes:
 
 
 def _checked_integer(data_type: int, value: Value) -> int:
-    try:
-        number = operator.index(value)
-    except TypeError:
-        raise ValueError(f"{type_name(data_type)} needs an integer, got {value!r}") from None
+    if not isinstance(value, SupportsIndex):
+        raise ValueError(f"{type_name(data_type)} needs an integer, got {value!r}")
+    number = operator.index(value)
     low, high = value_range(data_type)
     if not low <= number <= high:
         raise ValueError(f"{number} outside {type_name(data_type)} range [{low}, {high}]")

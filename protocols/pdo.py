@@ -3,7 +3,6 @@
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 from canopen.objectdictionary import ObjectDictionary
 
@@ -45,7 +44,8 @@ def is_synchronous(transmission_type: int) -> bool:
     return 0 <= transmission_type <= TRANSMISSION_SYNC_MAX
 
 
-class PdoEntry(NamedTuple):
+@dataclass(frozen=True, slots=True)
+class PdoEntry:
     """One mapped object: address, length in bits and CiA 301 data type code."""
 
     index: int
@@ -72,7 +72,8 @@ class PdoLayout:
     _struct: struct.Struct = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        entries = tuple(PdoEntry(*entry) for entry in self.entries)
+        entries = tuple(entry if isinstance(entry, PdoEntry) else PdoEntry(*entry)
+                        for entry in self.entries)
         codes = []
         for entry in entries:
             code = datatypes.STRUCT_CODES.get(entry.data_type)
@@ -136,6 +137,8 @@ def layout_from_od_defaults(od: ObjectDictionary, comm_index: int) -> PdoLayout:
         if var is None:
             raise ValueError(f"0x{mapping_index:04X}:{sub:02X} maps 0x{index:04X}:"
                              f"{mapped_sub:02X}, which the dictionary lacks")
+        if var.data_type is None:
+            raise ValueError(f"0x{index:04X}:{mapped_sub:02X} has no data type")
         entries.append(PdoEntry(index, mapped_sub, bits, var.data_type))
     return PdoLayout(_configured(od, comm_index, 1), _configured(od, comm_index, 2),
                      tuple(entries))

@@ -16,46 +16,68 @@ from protocols.datatypes import (
     INTEGER32,
     UNSIGNED16,
     UNSIGNED32,
+    integer_range,
     type_name,
-    value_range,
+)
+from protocols.objects import (
+    FOLLOWING_ERROR_WINDOW,
+    HOMING_ACCELERATION,
+    HOMING_SPEEDS,
+    MAX_MOTOR_SPEED,
+    MAX_PROFILE_VELOCITY,
+    MAX_TORQUE,
+    POSITION_ACTUAL_VALUE,
+    POSITION_WINDOW,
+    PROFILE_ACCELERATION,
+    PROFILE_DECELERATION,
+    PROFILE_VELOCITY,
+    QUICK_STOP_DECELERATION,
+    SOFTWARE_POSITION_LIMIT,
+    TARGET_POSITION,
+    TARGET_TORQUE,
+    TARGET_VELOCITY,
+    TORQUE_ACTUAL_VALUE,
+    TORQUE_OFFSET,
+    VELOCITY_ACTUAL_VALUE,
+    VELOCITY_OFFSET,
 )
 
 _RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 # Objects each conversion may produce: index -> (name, data type).
 _POSITION = {
-    0x6064: ("position actual value", INTEGER32),
-    0x607A: ("target position", INTEGER32),
-    0x607D: ("software position limit", INTEGER32),
-    0x6065: ("following error window", UNSIGNED32),
-    0x6067: ("position window", UNSIGNED32),
+    POSITION_ACTUAL_VALUE: ("position actual value", INTEGER32),
+    TARGET_POSITION: ("target position", INTEGER32),
+    SOFTWARE_POSITION_LIMIT: ("software position limit", INTEGER32),
+    FOLLOWING_ERROR_WINDOW: ("following error window", UNSIGNED32),
+    POSITION_WINDOW: ("position window", UNSIGNED32),
 }
 _VELOCITY = {
-    0x606C: ("velocity actual value", INTEGER32),
-    0x60FF: ("target velocity", INTEGER32),
-    0x60B1: ("velocity offset", INTEGER32),
-    0x6081: ("profile velocity", UNSIGNED32),
-    0x607F: ("max profile velocity", UNSIGNED32),
-    0x6080: ("max motor speed", UNSIGNED32),
-    0x6099: ("homing speeds", UNSIGNED32),
+    VELOCITY_ACTUAL_VALUE: ("velocity actual value", INTEGER32),
+    TARGET_VELOCITY: ("target velocity", INTEGER32),
+    VELOCITY_OFFSET: ("velocity offset", INTEGER32),
+    PROFILE_VELOCITY: ("profile velocity", UNSIGNED32),
+    MAX_PROFILE_VELOCITY: ("max profile velocity", UNSIGNED32),
+    MAX_MOTOR_SPEED: ("max motor speed", UNSIGNED32),
+    HOMING_SPEEDS: ("homing speeds", UNSIGNED32),
 }
 _ACCELERATION = {
-    0x6083: ("profile acceleration", UNSIGNED32),
-    0x6084: ("profile deceleration", UNSIGNED32),
-    0x6085: ("quick stop deceleration", UNSIGNED32),
-    0x609A: ("homing acceleration", UNSIGNED32),
+    PROFILE_ACCELERATION: ("profile acceleration", UNSIGNED32),
+    PROFILE_DECELERATION: ("profile deceleration", UNSIGNED32),
+    QUICK_STOP_DECELERATION: ("quick stop deceleration", UNSIGNED32),
+    HOMING_ACCELERATION: ("homing acceleration", UNSIGNED32),
 }
 _TORQUE = {
-    0x6071: ("target torque", INTEGER16),
-    0x6077: ("torque actual value", INTEGER16),
-    0x60B2: ("torque offset", INTEGER16),
-    0x6072: ("max torque", UNSIGNED16),
+    TARGET_TORQUE: ("target torque", INTEGER16),
+    TORQUE_ACTUAL_VALUE: ("torque actual value", INTEGER16),
+    TORQUE_OFFSET: ("torque offset", INTEGER16),
+    MAX_TORQUE: ("max torque", UNSIGNED16),
 }
 
 
 def _with_ranges(objects: dict[int, tuple[str, int]]) -> dict[int, tuple[str, int, int, int]]:
     """index -> (name, data type, lowest, highest value), so a conversion looks up once."""
-    return {index: (name, data_type, *value_range(data_type))
+    return {index: (name, data_type, *integer_range(data_type))
             for index, (name, data_type) in objects.items()}
 
 

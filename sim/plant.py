@@ -6,9 +6,10 @@ from collections.abc import Sequence
 from typing import Protocol
 
 from protocols.emcy import GENERIC_ERROR
+from protocols.errors import RunAbortedError
 
 
-class PlantLimitError(Exception):
+class PlantLimitError(RunAbortedError):
     """The plant left its physical envelope (hard stop, slack cable, spring over-extension).
 
     SimBench turns it into a fault with EMCY `emcy_code` on the drive of `axis`, or on every

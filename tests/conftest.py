@@ -21,7 +21,7 @@ from pathlib import Path
 import can
 import pytest
 
-from bench.cli import EXIT_CODES
+from bench.run_record import EXIT_CODES
 from bench.session import RunRequest, run_procedure
 from protocols.cia402 import State, state_from_statusword
 from protocols.sdo import SdoKind, decode_sdo

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
+from models.arrays import Array, IntArray
 from models.cable_robot import (
     CableRobotParams,
     SliderSensitivities,
@@ -32,8 +33,6 @@ from models.planning.limits import (
 )
 from models.planning.objectives import Objective
 from models.planning.tension_line import hold_pose, tension_line
-
-Array = NDArray[np.float64]
 
 NOMINAL_BASE_L2_M: tuple[float, float, float] = (0.18, 0.18, 0.18)   # mid-travel base
 _MAX_ITER = 200
@@ -89,7 +88,7 @@ class ConfigurationResult:
         return np.concatenate([self.l1_m, self.l2_m])
 
 
-def _free_sliders(mode: Mode) -> Array:
+def _free_sliders(mode: Mode) -> IntArray:
     """Indices into the six sliders (l1 then l2) that the optimiser moves."""
     return np.arange(3) if mode is Mode.TENSION_ONLY else np.arange(6)
 
@@ -107,7 +106,7 @@ class _Problem:
     """Cost and constraints of eq. 7 on the free sliders, all from one cached evaluation."""
 
     def __init__(self, p: CableRobotParams, pose_m: Array, objective: Objective,
-                 free: Array, fixed_m: Array, w: Array, limits: PlanningLimits) -> None:
+                 free: IntArray, fixed_m: Array, w: Array, limits: PlanningLimits) -> None:
         self.p, self.pose, self.objective, self.free, self.fixed, self.w = (
             p, pose_m, objective, free, fixed_m, w)
         self.ext_lo, self.ext_hi = limits.extension_range_m(p)
@@ -183,7 +182,7 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
     cost, _ = objective.cost(k)
     return ConfigurationResult(
         l1_m=s[:3], l2_m=s[3:], pose_m=pose, stiffness_n_per_m=k,
-        eigenvalues_n_per_m=np.linalg.eigvalsh(k),
+        eigenvalues_n_per_m=np.linalg.eigvalsh(k).astype(np.float64, copy=False),
         tensions_n=np.asarray(p.spring_rate_n_per_m) * extensions,
         extensions_m=extensions, objective_value=float(objective.value(k)),
         cost=float(cost), margins=margins,

@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from models.arrays import Array, BoolArray
 from models.cable_robot import CableRobotParams, cable_force, spring_extensions
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -41,7 +40,7 @@ class ConstraintMargins:
     extension_high_m: Array       # max extension minus the largest spring extension
     equilibrium_residual_n: Array  # |P f + w| at the pose
 
-    def satisfied(self, equilibrium_tol_n: float) -> Array:
+    def satisfied(self, equilibrium_tol_n: float) -> BoolArray:
         """True where travel, extension (0, max) and equilibrium all hold."""
         return ((self.travel_m >= 0.0) & (self.extension_low_m > 0.0)
                 & (self.extension_high_m >= 0.0)

@@ -14,11 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from models.arrays import Array
 from models.cable_robot import CableRobotParams, l1_for_extensions, pulling_map
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

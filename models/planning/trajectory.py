@@ -18,8 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from models.arrays import Array, BoolArray, IntArray
 from models.cable_robot import CableRobotParams, stiffness_matrix
 from models.planning.config_optimiser import (
     NOMINAL_BASE_L2_M,
@@ -36,8 +37,6 @@ from models.planning.limits import (
 )
 from models.planning.objectives import Objective
 from models.planning.tension_line import hold_pose, tension_line
-
-Array = NDArray[np.float64]
 
 DEFAULT_SOFT_EXTENSION_M = 0.020
 
@@ -63,8 +62,8 @@ class SliderTrajectory:
     stiffness_n_per_m: Array     # (n, 2, 2)
     eigenvalues_n_per_m: Array   # (n, 2) ascending
     objective_values: Array      # (n,) objective.value of K
-    converged: Array             # (n,) bool, the optimiser reported success
-    iterations: Array            # (n,) optimiser iterations (0 for the closed-form soft plan)
+    converged: BoolArray         # (n,) the optimiser reported success
+    iterations: IntArray           # (n,) optimiser iterations (0 for the closed-form soft plan)
     margins: ConstraintMargins   # each (n,)
     objective: Objective
     mode: Mode
@@ -80,7 +79,7 @@ class SliderTrajectory:
         return np.hstack([self.l1_m, self.l2_m])
 
     @property
-    def feasible(self) -> Array:
+    def feasible(self) -> BoolArray:
         """(n,) bool: travel, extension and equilibrium met at each point."""
         return self.margins.satisfied(self.limits.equilibrium_tol_n)
 
@@ -101,8 +100,9 @@ def _trajectory(kind: str, p: CableRobotParams, path: Array, sliders: Array,
     l1, l2 = sliders[:, :3], sliders[:, 3:]
     k = stiffness_matrix(p, l1, l2, path)
     return SliderTrajectory(
-        kind=kind, times_s=dt_s * np.arange(len(path)), poses_m=path, l1_m=l1, l2_m=l2,
-        stiffness_n_per_m=k, eigenvalues_n_per_m=np.linalg.eigvalsh(k),
+        kind=kind, times_s=dt_s * np.arange(len(path), dtype=np.float64), poses_m=path,
+        l1_m=l1, l2_m=l2, stiffness_n_per_m=k,
+        eigenvalues_n_per_m=np.linalg.eigvalsh(k).astype(np.float64, copy=False),
         objective_values=objective.value(k), converged=np.asarray(converged, dtype=bool),
         iterations=np.asarray(iterations, dtype=int),
         margins=constraint_margins(p, l1, l2, path, w), objective=objective, mode=mode,

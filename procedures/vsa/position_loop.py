@@ -30,9 +30,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
+
+if TYPE_CHECKING:
+    import control
 
 
 @dataclass(frozen=True)
@@ -57,17 +60,23 @@ class PidDesign:
 
     def controller(self) -> control.TransferFunction:
         """The discrete controller C(z) (N m per rad of error)."""
+        import control
+
         return control.c2d(_continuous(self.kp, self.ki, self.kd, self.filter_time_constant_s),
                            self.cycle_period_s, method="tustin")
 
     def loop(self, inertia_kg_m2: float | None = None) -> control.TransferFunction:
         """Discrete open loop C(z) P(z) with the plant 1 / (J s^2) (nominal J by default)."""
+        import control
+
         plant = control.tf([1.0], [inertia_kg_m2 or self.inertia_kg_m2, 0.0, 0.0])
         return self.controller() * control.c2d(plant, self.cycle_period_s, method="zoh")
 
 
 def _continuous(kp: float, ki: float, kd: float, tf_s: float) -> control.TransferFunction:
     """kp + ki / s + kd s / (tf s + 1)."""
+    import control
+
     return (control.tf([kp], [1.0]) + control.tf([ki], [1.0, 0.0])
             + control.tf([kd, 0.0], [tf_s, 1.0]))
 
@@ -78,7 +87,10 @@ def design_pid(inertia_kg_m2: float, cycle_period_s: float, bandwidth_hz: float 
 
     bandwidth_hz: crossover frequency (Hz); lead_ratio: crossover over the derivative zero
     (and filter pole over the crossover); integral_ratio: crossover over the integral corner.
+    python-control is imported here, at the first design, not with the procedure.
     """
+    import control
+
     wc = 2.0 * math.pi * bandwidth_hz
     wd, wf, wi = wc / lead_ratio, wc * lead_ratio, wc / integral_ratio
     tf_s = 1.0 / wf

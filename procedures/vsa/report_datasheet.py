@@ -3,22 +3,25 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from models import vsa
 from models.vsa import DATASHEET_UNITS
-from procedures.reporting import ReportSection, ReportTable
+from procedures.reporting import ReportSection, ReportTable, new_figure
 from procedures.vsa.limits import ClampResult, SpeedResult
 from procedures.vsa.report_deformation import fit_table
 from procedures.vsa.table_i import PAPER_SYMBOLS, TABLE_I, TABLE_I_SOURCE
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def clamp_figure(clamp: ClampResult, nominal: vsa.VsaParams) -> Figure:
     """Sensor torque against motor 1 (after the stage) on the positive ramp, with the fitted
     spring model."""
-    figure = Figure(figsize=(7.0, 4.0))
+    figure = new_figure(figsize=(7.0, 4.0))
     axes = figure.add_subplot()
     ramp = clamp.data.ramp
     th1 = ramp[:, 1] - ramp[0, 1]
@@ -36,7 +39,7 @@ def clamp_figure(clamp: ClampResult, nominal: vsa.VsaParams) -> Figure:
 
 def speed_figure(speed: SpeedResult) -> Figure:
     """Link speed (finite differences) against link angle on the no-load run."""
-    figure = Figure(figsize=(7.0, 3.5))
+    figure = new_figure(figsize=(7.0, 3.5))
     axes = figure.add_subplot()
     rate = np.gradient(speed.link_rad, speed.time_s)
     axes.plot(speed.link_rad, rate, lw=0.8, label="link speed")

@@ -3,20 +3,24 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib import colormaps
-from matplotlib.figure import Figure
 
 from models import vsa
-from procedures.reporting import ReportSection, ReportTable
+from procedures.reporting import ReportSection, ReportTable, new_figure
 from procedures.vsa.deformation import DeformationResult
 from procedures.vsa.spring_fit import SpringFit
 
 _PLOT_STRIDE = 10  # every 10th filtered sample (100 Hz at 1 kHz) is plotted
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 
 def _preset_colours(presets: Sequence[float], top: float) -> list[tuple[float, ...]]:
+    from matplotlib import colormaps
+
     cmap = colormaps["viridis"]
     return [cmap(0.9 * p / top) if top else cmap(0.0) for p in presets]
 
@@ -24,7 +28,7 @@ def _preset_colours(presets: Sequence[float], top: float) -> list[tuple[float, .
 def torque_deflection_figure(result: DeformationResult) -> Figure:
     """Fig. 12: spring torque (the known load's less the fitted link damping's) against
     deflection, one colour per preset."""
-    figure = Figure(figsize=(7.0, 4.5))
+    figure = new_figure(figsize=(7.0, 4.5))
     axes = figure.add_subplot()
     damping = result.fit.value("link_damping_nm_s_per_rad")
     presets = [p.preset_rad for p in result.presets]
@@ -46,7 +50,7 @@ def stiffness_range_figure(result: DeformationResult, nominal: vsa.VsaParams) ->
     """Fig. 13: stiffness against load torque per preset, from the fitted model (lines) and
     from model-free local fits (dots), with the nominal model's range up to its maximum
     torque (dashed)."""
-    figure = Figure(figsize=(7.0, 4.5))
+    figure = new_figure(figsize=(7.0, 4.5))
     axes = figure.add_subplot()
     presets = [p.preset_rad for p in result.presets]
     for preset, colour in zip(result.presets, _preset_colours(presets, result.preset_max_rad),

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING
 
-from procedures.reporting import ReportSection, ReportTable
+from procedures.reporting import ReportSection, ReportTable, new_figure
 from procedures.vsa.settling import SettlingResult
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def settling_figure(result: SettlingResult) -> Figure:
     """Fig. 14: q2 against time from the start of maximum activation, per start preset."""
-    figure = Figure(figsize=(7.0, 4.0))
+    figure = new_figure(figsize=(7.0, 4.0))
     axes = figure.add_subplot()
     for run in result.runs:
         axes.plot(1e3 * run.time_s, run.th2_rad, lw=1.2,

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import bench.benches.cable_robot
-from bench.cli import EXIT_CODES
+from bench.run_record import EXIT_CODES
 from bench.session import RunRequest, run_procedure
 from protocols.cia402 import State
 from sim.simbench import SimBench

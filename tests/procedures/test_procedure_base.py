@@ -20,16 +20,16 @@ def test_limits_are_inclusive_and_reject_non_finite(low: float | None, high: flo
 
 
 def test_declared_measurements_carry_units() -> None:
-    for cls in PROCEDURES.values():
-        names = [m.name for m in cls.measurements]
-        assert len(names) == len(set(names)), cls.name
-        assert cls.default_bench and cls.description
+    for entry in PROCEDURES.values():
+        names = [m.name for m in entry.load().measurements]
+        assert len(names) == len(set(names)), entry.name
+        assert entry.default_bench and entry.description
     assert DriveCheck.measurement("max_following_error_rad").unit == "rad"
     with pytest.raises(KeyError, match="'nope' is not declared"):
         DriveCheck.measurement("nope")
 
 
 def test_registry_names_unknown_procedures() -> None:
-    assert get_procedure("drive-check") is DriveCheck
+    assert get_procedure("drive-check").load() is DriveCheck
     with pytest.raises(UnknownProcedureError, match="unknown procedure 'x' \\(one of drive-check"):
         get_procedure("x")

@@ -30,6 +30,7 @@ from models.cable_robot import CableRobotParams, equilibrium
 from procedures.base import Procedure, ProcedureAbortError, ProcedureParameters, RunContext
 from procedures.cable.guard import ExtensionGuard
 from procedures.cable.rig import SLIDER_NODES, CableRig, RigSettings
+from procedures.registry import ProcedureEntry
 from protocols.cobid import SYNC
 from sim.plants.cable.params import CablePlantParams
 from sim.plants.cable.plant import CablePlant
@@ -70,9 +71,6 @@ def test_drive_check_passes_on_the_cable_robot(tmp_path) -> None:
 class NodeProbe(Procedure):
     """Notes the nodes it is handed and a tracker frame after a few cycles."""
 
-    name = "node-probe"
-    description = "test probe"
-    default_bench = "cable-robot"
     seen: ClassVar[dict[str, object]] = {}
 
     def run(self, ctx: RunContext) -> None:
@@ -83,8 +81,9 @@ class NodeProbe(Procedure):
 
 def test_an_in_process_run_gets_the_simulated_tracker_as_a_node(
         tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(procedures.registry.PROCEDURES, NodeProbe.name, NodeProbe)
-    record, _ = run(NodeProbe.name, tmp_path)
+    monkeypatch.setitem(procedures.registry.PROCEDURES, "node-probe", ProcedureEntry(
+        "node-probe", "cable-robot", "test probe", f"{__name__}:NodeProbe"))
+    record, _ = run("node-probe", tmp_path)
     assert record.outcome.value == "PASS", record.reason
     nodes = NodeProbe.seen["nodes"]
     assert isinstance(nodes["tracker"], SimulatedTracker)

@@ -15,7 +15,7 @@ import pytest
 from bench.benches.registry import get_bench
 from bench.session import RunRequest, run_procedure
 from procedures.base import Procedure, RunContext
-from procedures.registry import PROCEDURES
+from procedures.registry import PROCEDURES, ProcedureEntry
 from procedures.vsa.position_loop import PositionPid, design_pid
 from procedures.vsa.setup import ActuatorParameters, start_actuator
 from sim.plants.vsa.params import VsaPlantParams
@@ -45,9 +45,6 @@ class _LinkMove(Procedure):
     """Move the link to 0.5 rad under the position loop, clamp it there (so it stays through
     the teardown, where the plant's truth is taken) and keep what the encoder says."""
 
-    name = "test-vsa-link-move"
-    description = "test probe"
-    default_bench = "vsa-hd"
     parameters = ActuatorParameters
     encoder_rad = math.nan
 
@@ -62,8 +59,9 @@ class _LinkMove(Procedure):
 
 def test_output_encoder_reads_the_link_through_the_bus(monkeypatch: pytest.MonkeyPatch,
                                                        tmp_path) -> None:
-    monkeypatch.setitem(PROCEDURES, _LinkMove.name, _LinkMove)
-    record, folder = run_procedure(RunRequest(_LinkMove.name, out_dir=tmp_path),
+    monkeypatch.setitem(PROCEDURES, "test-vsa-link-move", ProcedureEntry(
+        "test-vsa-link-move", "vsa-hd", "test probe", f"{__name__}:_LinkMove"))
+    record, folder = run_procedure(RunRequest("test-vsa-link-move", out_dir=tmp_path),
                                    stdin=io.StringIO(), stderr=io.StringIO())
     assert record.outcome.value == "PASS", record.reason
     truth = json.loads((folder.path / "results.json").read_text())["sim_truth"]
