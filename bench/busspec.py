@@ -72,7 +72,10 @@ def parse_bus_spec(text: str) -> BusSpec:
         key, eq, value = pair.partition("=")
         if not eq or not key:
             raise BusSpecError(f"bad bus spec {text!r}: option {pair!r} is not key=value")
-        options[key.strip()] = parse_literal(value.strip())
+        try:
+            options[key.strip()] = parse_literal(value.strip())
+        except ValueError as error:
+            raise BusSpecError(f"bad bus spec {text!r}: option {key.strip()!r}: {error}") from None
     return BusSpec(text, interface, channel, options)
 
 

@@ -34,9 +34,10 @@ class ConfigError(BadInputError):
 
 
 class StrictModel(BaseModel):
-    """Base of every config section: unknown keys are errors, values are immutable."""
+    """Base of every config section: unknown keys are errors, numbers are finite (no inf or
+    nan unless a field says so), values are immutable."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class BenchSection(StrictModel):
@@ -66,7 +67,8 @@ class FaultConfig(StrictModel):
 class SimSection(StrictModel):
     """[sim]: the simulated plant's seed and injected faults."""
 
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
+    """Seed of the simulated plant's random streams (a 64-bit signed integer, as stored)."""
     faults: tuple[FaultConfig, ...] = ()
 
 
@@ -107,6 +109,10 @@ def read_toml(path: Path) -> dict[str, Any]:
             return tomllib.load(file)
     except FileNotFoundError:
         raise ConfigError(f"config file '{path}' not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"config file '{path}' is a folder, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file '{path}' is not UTF-8 text (a binary file?)") from None
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise ConfigError(f"config file '{path}': {error}") from None
 
@@ -128,7 +134,10 @@ def apply_set(document: Mapping[str, Any], assignment: str) -> dict[str, Any]:
     parts = key.strip().split(".")
     if not eq or not all(parts):
         raise ConfigError(f"--set {assignment!r}: expected dotted.key=value")
-    nested: object = parse_literal(text.strip())
+    try:
+        nested: object = parse_literal(text.strip())
+    except ValueError as error:
+        raise ConfigError(f"--set {key.strip()}: {error}") from None
     for part in reversed(parts):
         nested = {part: nested}
     probe: object = document
@@ -154,7 +163,10 @@ _BOUND_WORDS = {"greater_than_equal": (">=", "ge"), "greater_than": (">", "gt"),
 
 def _describe(error: Mapping[str, Any], prefix: str) -> str:
     """One pydantic error as `'key' = value: problem`."""
-    key = ".".join([prefix, *(str(p) for p in error["loc"])]).strip(".")
+    key = prefix
+    for part in error["loc"]:
+        key += f"[{part}]" if isinstance(part, int) else f".{part}"
+    key = key.strip(".")
     kind = error["type"]
     if kind == "extra_forbidden":
         return f"unknown key '{key}'"
@@ -164,8 +176,10 @@ def _describe(error: Mapping[str, Any], prefix: str) -> str:
         word, ctx_key = _BOUND_WORDS[kind]
         problem = f"must be {word} {error['ctx'][ctx_key]}"
     else:
-        message = error["msg"]
+        message = error["msg"].removeprefix("Value error, ")
         problem = message[0].lower() + message[1:]
+    if not error["loc"] and isinstance(error["input"], Mapping):  # a check across the keys
+        return f"'{key}': {problem}"
     return f"'{key}' = {error['input']!r}: {problem}"
 
 
@@ -188,13 +202,25 @@ def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
     for key in document:
         if key not in SECTIONS:
             raise ConfigError(f"unknown key '{key}' (sections: {', '.join(SECTIONS)})")
-    return RunConfig(
+    config = RunConfig(
         bench=validate_section(BenchSection, document.get("bench", {}), "bench"),
         nodes=validate_nodes(document.get("nodes", {}), node_models),
         plant=validate_section(plant_model, document.get("plant", {}), "plant"),
         procedure=validate_section(procedure_model, document.get("procedure", {}), "procedure"),
         sim=validate_section(SimSection, document.get("sim", {}), "sim"),
     )
+    _check_faults_name_nodes(config)
+    return config
+
+
+def _check_faults_name_nodes(config: RunConfig) -> None:
+    """Every injected fault names a node of the bench."""
+    ids = {getattr(node, "node_id", None): name for name, node in config.nodes.items()}
+    for i, fault in enumerate(config.sim.faults):
+        if fault.node_id not in ids:
+            known = ", ".join(f"{nid} ({name})" for nid, name in sorted(ids.items()))
+            raise ConfigError(f"'sim.faults[{i}].node_id' = {fault.node_id}: no node of the "
+                              f"bench has this node-ID (nodes: {known})")
 
 
 def validate_nodes(nodes: object, node_models: Mapping[str, type[BaseModel]]
@@ -202,7 +228,15 @@ def validate_nodes(nodes: object, node_models: Mapping[str, type[BaseModel]]
     """Every [nodes.NAME] table validated by the model of its kind."""
     if not isinstance(nodes, Mapping):
         raise ConfigError(f"'nodes' = {nodes!r}: must be a table of [nodes.NAME] tables")
-    return {name: _validate_node(name, node, node_models) for name, node in nodes.items()}
+    validated = {name: _validate_node(name, node, node_models) for name, node in nodes.items()}
+    seen: dict[object, str] = {}
+    for name, node in validated.items():
+        node_id = getattr(node, "node_id", None)
+        if node_id in seen:
+            raise ConfigError(f"'nodes.{name}.node_id' = {node_id}: node '{seen[node_id]}' "
+                              "has the same node-ID")
+        seen[node_id] = name
+    return validated
 
 
 def _validate_node(name: str, node: object, node_models: Mapping[str, type[BaseModel]]

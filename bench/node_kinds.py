@@ -48,6 +48,27 @@ class NodeBase(StrictModel):
     boot_timeout_s: float = Field(2.0, gt=0, le=60)
     sdo_timeout_s: float = Field(0.5, gt=0, le=10)
 
+    @model_validator(mode="after")
+    def _heartbeat_timeout_covers_its_period(self) -> Self:
+        if self.heartbeat_period_s > 0 and self.heartbeat_timeout_s <= self.heartbeat_period_s:
+            raise ValueError(f"heartbeat_timeout_s {self.heartbeat_timeout_s} s must exceed "
+                             f"heartbeat_period_s {self.heartbeat_period_s} s, or every "
+                             "heartbeat would be reported lost")
+        return self
+
+    @model_validator(mode="after")
+    def _od_file_readable(self) -> Self:
+        if self.od_file is not None:
+            if not Path(self.od_file).is_file():
+                raise ValueError(f"od_file '{self.od_file}' not found (or not a file)")
+            try:
+                load_od(self.od_file, self.node_id)
+            except Exception as error:  # canopen raises whatever its parser meets
+                first_line = str(error).strip().splitlines()[0] if str(error).strip() else ""
+                raise ValueError(f"od_file '{self.od_file}' is no readable EDS/DCF: "
+                                 f"{type(error).__name__} {first_line}".rstrip()) from None
+        return self
+
     def communication(self, cycle_period_s: float) -> dict[str, float]:
         """Keyword arguments of drivers.canopen_node.NodeConfig (and DriveConfig)."""
         return {"cycle_period_s": cycle_period_s, "heartbeat_period_s": self.heartbeat_period_s,

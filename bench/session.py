@@ -137,7 +137,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
     procedure_cls = entry.load()
     definition, config = load_config(entry.default_bench, request.config_file,
                                      request.sets, request.seed, procedure_cls.parameters)
-    bus_spec = request.bus or config.bench.bus
+    bus_spec = request.bus if request.bus is not None else config.bench.bus
     if bus_spec is not None:
         parse_bus_spec(bus_spec)
     started = datetime.now(UTC)

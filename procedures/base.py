@@ -26,9 +26,9 @@ class ProcedureAbortError(RunAbortedError):
 
 
 class ProcedureParameters(BaseModel):
-    """Base of every procedure's parameter model: unknown keys are errors."""
+    """Base of every procedure's parameter model: unknown keys are errors, numbers finite."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 @dataclass(frozen=True)

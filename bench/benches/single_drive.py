@@ -20,8 +20,9 @@ class SingleDrivePlant(StrictModel):
     inertia_kg_m2: float = Field(_DEFAULTS.inertia_kg_m2, gt=0)
     viscous_nm_s_per_rad: float = Field(_DEFAULTS.viscous_nm_s_per_rad, ge=0)
     coulomb_nm: float = Field(_DEFAULTS.coulomb_nm, ge=0)
-    stop_low_rad: float = -math.inf
-    stop_high_rad: float = math.inf
+    stop_low_rad: float = Field(-math.inf, allow_inf_nan=True)
+    """Hard stops of the shaft (rad); -inf/inf for none."""
+    stop_high_rad: float = Field(math.inf, allow_inf_nan=True)
 
 
 BENCH = BenchDefinition(
