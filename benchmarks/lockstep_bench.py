@@ -23,7 +23,7 @@ from drivers.network import MasterNetwork
 from protocols.cia402 import Mode, State
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.units import DriveUnits
-from sim.epos.drive import EposDrive as VirtualEposDrive
+from sim.epos.drive import VirtualEpos4
 from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
 from sim.simbench import SimBench
 
@@ -62,9 +62,9 @@ class StiffbenchLockstep:
         self.sim_bus = can.Bus(interface="virtual", channel=channel)
         self.master_bus = can.Bus(interface="virtual", channel=channel)
         plant = FreeMotorPlant([MOTOR] * len(NODE_IDS))
-        devices = [VirtualEposDrive(nid, i, increments_per_rev=UNITS.increments_per_rev,
-                                    rated_torque_uNm=UNITS.rated_torque_uNm,
-                                    nominal_inertia_kg_m2=MOTOR.inertia_kg_m2)
+        devices = [VirtualEpos4(nid, i, increments_per_rev=UNITS.increments_per_rev,
+                                rated_torque_uNm=UNITS.rated_torque_uNm,
+                                nominal_inertia_kg_m2=MOTOR.inertia_kg_m2)
                    for i, nid in enumerate(NODE_IDS)]
         self.sim = SimBench(self.sim_bus, devices, plant, substeps=SUBSTEPS,
                             default_cycle_period_s=CYCLE_PERIOD_S)

@@ -36,6 +36,8 @@ TPDO_COMMUNICATION: Final = 0x1800
 TPDO_MAPPING: Final = 0x1A00
 COMMUNICATION_AREA: Final = (0x1000, 0x1FFF)
 """First and last index of the communication profile area (restored by NMT reset comm.)."""
+WHOLE_DICTIONARY: Final = (0x0000, 0xFFFF)
+"""First and last index of a whole dictionary (restored by NMT reset node and at power-on)."""
 
 # --- CiA 402 drives and motion control ----------------------------------------------------
 ERROR_CODE: Final = 0x603F

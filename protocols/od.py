@@ -11,6 +11,8 @@ from protocols.objects import AI_PROCESS_VALUE, POSITION_VALUE
 DATA_DIR = Path(__file__).resolve().parent / "data"
 EPOS4_EDS_PATH = DATA_DIR / "epos4_bench.eds"
 """The EPOS4-style EDS shipped with StiffBench (its header comment says how it was made)."""
+CIA402_EDS_PATH = DATA_DIR / "cia402_servo_drive.eds"
+"""A plain CiA 402 servo drive's EDS: CiA 301/402 objects only, 0x6076 in mN m."""
 ENCODER_EDS_PATH = DATA_DIR / "cia406_encoder.eds"
 """The CiA 406 encoder's EDS."""
 FORCE_SENSOR_EDS_PATH = DATA_DIR / "cia404_force_sensor.eds"

@@ -25,7 +25,7 @@ from protocols.od import (
     encoder_dictionary,
     force_sensor_dictionary,
 )
-from sim.canopen.od_store import Value
+from sim.canopen.od_store import Value, integer
 from sim.canopen.slave import SlaveNode
 from sim.plant import Plant
 from sim.virtual_device import VirtualDevice
@@ -81,16 +81,17 @@ class EncoderNode(_SensorNode):
         self.node.application_reset = self._power_on
 
     def _raw_counts(self) -> int:
-        values = self.node.store.values
-        counts = round(self._read(self.sensor) * self._revs_per_rad * values[self._units_slot])
-        return -counts if values[self._direction_slot] & 1 else counts
+        store = self.node.store
+        counts = round(self._read(self.sensor) * self._revs_per_rad
+                       * store.integer_at(self._units_slot))
+        return -counts if store.integer_at(self._direction_slot) & 1 else counts
 
     def _power_on(self) -> None:
         self._offset_counts = -self._raw_counts()
         self.end_cycle()
 
     def _preset_written(self, preset: Value, _previous: Value) -> None:
-        self._offset_counts = int(preset) - self._raw_counts()
+        self._offset_counts = integer(preset) - self._raw_counts()
         self.end_cycle()
 
     def end_cycle(self) -> None:
@@ -124,9 +125,10 @@ class ForceSensorNode(_SensorNode):
     def end_cycle(self) -> None:
         """0x6130:01 from the plant force."""
         force_n = self._read(self.sensor)
-        values = self.node.store.values
+        store = self.node.store
+        values = store.values
         if self.integer:
-            scaled = round(force_n * 10 ** values[self._digits_slot])
+            scaled = round(force_n * 10 ** store.integer_at(self._digits_slot))
             values[self._slot] = max(-_I32_MAX - 1, min(_I32_MAX, scaled))
         else:
             values[self._slot] = force_n

@@ -102,7 +102,9 @@ class SimBench:
     def _send(self, cob_id: int, data: bytes) -> None:
         message = self._message
         message.arbitration_id = cob_id
-        message.data = data
+        # python-can annotates Message.data as bytearray, yet its interfaces take any bytes
+        # (Message() converts them); bytes keep the virtual bus's deepcopy ~3x cheaper.
+        message.data = data  # type: ignore[assignment]
         message.dlc = len(data)
         self.bus.send(message)
 

@@ -5,11 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import ClassVar
 
+from protocols.objects import COMMUNICATION_CYCLE_PERIOD, INTERPOLATION_TIME_PERIOD
 from sim.canopen.slave import SlaveNode
 from sim.plant import Plant
-
-_COMMUNICATION_CYCLE_PERIOD = 0x1006  # us
-_INTERPOLATION_TIME_PERIOD = 0x60C2  # sub 1 value, sub 2 power of ten (s)
 
 
 class VirtualDevice:
@@ -44,11 +42,11 @@ class VirtualDevice:
         as on a real EPOS4, which has no 0x1006.
         """
         store = self.node.store
-        if store.has(_COMMUNICATION_CYCLE_PERIOD):
-            return int(store.get(_COMMUNICATION_CYCLE_PERIOD)) * 1000
-        if store.has(_INTERPOLATION_TIME_PERIOD, 1) and store.has(_INTERPOLATION_TIME_PERIOD, 2):
-            value = int(store.get(_INTERPOLATION_TIME_PERIOD, 1))
-            exponent = int(store.get(_INTERPOLATION_TIME_PERIOD, 2)) + 9
+        if store.has(COMMUNICATION_CYCLE_PERIOD):
+            return store.integer(COMMUNICATION_CYCLE_PERIOD) * 1000
+        if store.has(INTERPOLATION_TIME_PERIOD, 1) and store.has(INTERPOLATION_TIME_PERIOD, 2):
+            value = store.integer(INTERPOLATION_TIME_PERIOD, 1)
+            exponent = store.integer(INTERPOLATION_TIME_PERIOD, 2) + 9
             return value * 10 ** exponent if exponent >= 0 else value // 10 ** -exponent
         return 0
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from bench.benches.registry import BenchDefinition, SimulatedBench
 from protocols.od import EPOS4_EDS_PATH
-from sim.epos.drive import EposDrive
+from sim.epos.drive import VirtualEpos4
 from sim.faults import FaultInjection
 from sim.plants.cable.params import CablePlantParams
 from sim.plants.cable.plant import CablePlant
@@ -49,10 +49,10 @@ def _device(name: str, node: Any, shaft_inertia_kg_m2: float) -> VirtualDevice:
     """The virtual device of [nodes.NAME]: a slider drive on plant axis NAME or the sensor."""
     options = {"od_path": node.od_file} if node.od_file else {}
     if node.kind == "slider":
-        return EposDrive(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
-                         increments_per_rev=node.increments_per_rev,
-                         rated_torque_uNm=node.rated_torque_micro_nm,
-                         nominal_inertia_kg_m2=shaft_inertia_kg_m2)
+        return VirtualEpos4(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
+                            increments_per_rev=node.increments_per_rev,
+                            rated_torque_uNm=node.rated_torque_micro_nm,
+                            nominal_inertia_kg_m2=shaft_inertia_kg_m2)
     if node.kind == "force_sensor":
         return ForceSensorNode(node.node_id, node.sensor or FORCE_SENSOR_SENSOR,
                                integer=node.integer, **options)

@@ -9,7 +9,7 @@ from typing import Any
 import can
 
 from protocols.od import EPOS4_EDS_PATH
-from sim.epos.drive import EposDrive
+from sim.epos.drive import VirtualEpos4
 from sim.faults import FaultInjection
 from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
 from sim.sensors import EncoderNode, ForceSensorNode
@@ -17,7 +17,7 @@ from sim.simbench import SimBench
 from sim.virtual_device import VirtualDevice
 
 DEVICE_CLASSES: dict[str, type[VirtualDevice]] = {
-    "epos4": EposDrive,
+    "epos4": VirtualEpos4,
     "encoder": EncoderNode,
     "force_sensor": ForceSensorNode,
 }
@@ -43,11 +43,11 @@ def _device(name: str, node: Any, params: FreeMotorParams, first_axis: str) -> V
     """The virtual device of [nodes.NAME] `node` (kind, node_id and the kind's options)."""
     cls = device_class(node.kind)
     od_file = node.od_file
-    if cls is EposDrive:
-        return EposDrive(node.node_id, name, od_path=od_file or EPOS4_EDS_PATH,
-                         increments_per_rev=node.increments_per_rev,
-                         rated_torque_uNm=node.rated_torque_micro_nm,
-                         nominal_inertia_kg_m2=params.inertia_kg_m2)
+    if cls is VirtualEpos4:
+        return VirtualEpos4(node.node_id, name, od_path=od_file or EPOS4_EDS_PATH,
+                            increments_per_rev=node.increments_per_rev,
+                            rated_torque_uNm=node.rated_torque_micro_nm,
+                            nominal_inertia_kg_m2=params.inertia_kg_m2)
     sensor = node.sensor
     options = {"od_path": od_file} if od_file else {}
     if cls is EncoderNode:
@@ -70,7 +70,7 @@ def build_single_drive(bus: can.BusABC, config: Any, realtime: bool = False) -> 
     """
     nodes: Mapping[str, Any] = config.nodes
     params = free_motor_params(config.plant)
-    axes = [name for name, node in nodes.items() if device_class(node.kind) is EposDrive]
+    axes = [name for name, node in nodes.items() if device_class(node.kind) is VirtualEpos4]
     if not axes:
         raise ValueError("the single-drive bench needs at least one drive node")
     plant = FreeMotorPlant([params] * len(axes), axes)

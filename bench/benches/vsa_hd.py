@@ -21,7 +21,7 @@ import numpy as np
 
 from bench.benches.registry import BenchDefinition
 from protocols.od import EPOS4_EDS_PATH
-from sim.epos.drive import EposDrive
+from sim.epos.drive import VirtualEpos4
 from sim.faults import FaultInjection
 from sim.plants.vsa.params import VsaPlantParams
 from sim.plants.vsa.plant import VsaPlant
@@ -45,10 +45,10 @@ def _device(name: str, node: Any, plant: VsaPlantParams) -> VirtualDevice:
         motor = getattr(plant, name, None)
         if motor is None:
             raise ValueError(f"node {name!r}: the VSA-HD plant has no axis {name!r}")
-        return EposDrive(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
-                         increments_per_rev=node.increments_per_rev,
-                         rated_torque_uNm=node.rated_torque_micro_nm,
-                         nominal_inertia_kg_m2=motor.rotor_inertia_kg_m2)
+        return VirtualEpos4(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
+                            increments_per_rev=node.increments_per_rev,
+                            rated_torque_uNm=node.rated_torque_micro_nm,
+                            nominal_inertia_kg_m2=motor.rotor_inertia_kg_m2)
     options = {"od_path": node.od_file} if node.od_file else {}
     if node.kind == "encoder":
         return EncoderNode(node.node_id, node.sensor or OUTPUT_SENSOR,

@@ -17,15 +17,17 @@ from protocols.sdo import SdoAbortCode
 
 Value = dt.Value
 WriteHook = Callable[[Value, Value], None]
-"""Called as hook(new, previous) after a bus write is stored; raise SdoAbortError to veto it."""
+"""Called as hook(new, previous) after a bus write is stored; raise ObjectAccessError to
+veto it."""
 
 _READABLE = frozenset({"ro", "const", "rw", "rwr", "rww"})
 _WRITABLE = frozenset({"wo", "rw", "rwr", "rww"})
 _NODE_ID_MASK = 0x7F
 
 
-class SdoAbortError(Exception):
-    """A request the object dictionary refuses; the SDO server answers it with `code`."""
+class ObjectAccessError(Exception):
+    """An access the object dictionary refuses (no such object, read-only, out of range,
+    vetoed by a write hook); the SDO server answers it with abort `code`."""
 
     def __init__(self, code: SdoAbortCode, detail: str = "") -> None:
         super().__init__(f"SDO abort 0x{code:08X}" + (f": {detail}" if detail else ""))
@@ -51,7 +53,15 @@ class Entry:
     writable: bool
 
 
-def _zero(data_type: int) -> Value:
+def integer(value: Value) -> int:
+    """`value` of an integer object; TypeError for any other kind of value."""
+    if isinstance(value, int):
+        return value
+    raise TypeError(f"expected an integer object value, got {value!r}")
+
+
+def _zero(data_type: int | None) -> Value:
+    """Zero of a type (0 for an entry that declares none)."""
     if data_type in (dt.VISIBLE_STRING, dt.UNICODE_STRING):
         return ""
     if data_type in dt.STRING_TYPES:
@@ -110,17 +120,26 @@ class ObjectStore:
         return (index, sub) in self._entries
 
     def entry(self, index: int, sub: int) -> Entry:
-        """The entry at index:sub; SdoAbortError (object / sub-index does not exist) otherwise."""
+        """The entry at index:sub; ObjectAccessError (object / sub-index does not exist)
+        otherwise."""
         try:
             return self._entries[index, sub]
         except KeyError:
             code = (SdoAbortCode.SUB_INDEX_DOES_NOT_EXIST if index in self._indices
                     else SdoAbortCode.OBJECT_DOES_NOT_EXIST)
-            raise SdoAbortError(code, f"0x{index:04X}:{sub:02X}") from None
+            raise ObjectAccessError(code, f"0x{index:04X}:{sub:02X}") from None
 
     def get(self, index: int, sub: int = 0) -> Value:
         """Current value of index:sub (device units)."""
         return self.values[self.entry(index, sub).slot]
+
+    def integer(self, index: int, sub: int = 0) -> int:
+        """Current value of the integer object index:sub; TypeError for another type."""
+        return integer(self.values[self.entry(index, sub).slot])
+
+    def integer_at(self, slot: int) -> int:
+        """Value at `slot` (an entry's slot) of an integer object; TypeError otherwise."""
+        return integer(self.values[slot])
 
     def set(self, index: int, sub: int, value: Value) -> None:
         """Set a value from inside the device: no access check, no hooks."""
@@ -149,7 +168,7 @@ class ObjectStore:
         if hook is not None:
             try:
                 hook(value, previous)
-            except SdoAbortError:
+            except ObjectAccessError:
                 values[slot] = previous
                 raise
 
@@ -157,11 +176,11 @@ class ObjectStore:
         """Wire bytes of index:sub for an SDO upload (checks read access)."""
         entry = self.entry(index, sub)
         if not entry.readable:
-            raise SdoAbortError(SdoAbortCode.READ_OF_WRITE_ONLY, f"0x{index:04X}:{sub:02X}")
+            raise ObjectAccessError(SdoAbortCode.READ_OF_WRITE_ONLY, f"0x{index:04X}:{sub:02X}")
         try:
             return dt.encode_value(entry.data_type, self.values[entry.slot])
         except ValueError as exc:
-            raise SdoAbortError(SdoAbortCode.GENERAL_ERROR, str(exc)) from None
+            raise ObjectAccessError(SdoAbortCode.GENERAL_ERROR, str(exc)) from None
 
     def download(self, index: int, sub: int, data: bytes, size_indicated: bool = True) -> None:
         """Write wire bytes from an SDO download: access, length and value range checked.
@@ -170,22 +189,25 @@ class ObjectStore:
         """
         entry = self.entry(index, sub)
         if not entry.writable:
-            raise SdoAbortError(SdoAbortCode.WRITE_OF_READ_ONLY, f"0x{index:04X}:{sub:02X}")
+            raise ObjectAccessError(SdoAbortCode.WRITE_OF_READ_ONLY, f"0x{index:04X}:{sub:02X}")
         size = entry.size
         if size is not None and len(data) != size:
             if len(data) < size:
-                raise SdoAbortError(SdoAbortCode.LENGTH_TOO_LOW, f"{len(data)} of {size} bytes")
+                raise ObjectAccessError(SdoAbortCode.LENGTH_TOO_LOW,
+                                        f"{len(data)} of {size} bytes")
             if size_indicated:
-                raise SdoAbortError(SdoAbortCode.LENGTH_TOO_HIGH, f"{len(data)} of {size} bytes")
+                raise ObjectAccessError(SdoAbortCode.LENGTH_TOO_HIGH,
+                                        f"{len(data)} of {size} bytes")
             data = data[:size]
         try:
             value = dt.decode_value(entry.data_type, data)
         except (ValueError, UnicodeDecodeError) as exc:
-            raise SdoAbortError(SdoAbortCode.LENGTH_MISMATCH, str(exc)) from None
-        if entry.high is not None and value > entry.high:
-            raise SdoAbortError(SdoAbortCode.VALUE_TOO_HIGH, f"{value} > {entry.high}")
-        if entry.low is not None and value < entry.low:
-            raise SdoAbortError(SdoAbortCode.VALUE_TOO_LOW, f"{value} < {entry.low}")
+            raise ObjectAccessError(SdoAbortCode.LENGTH_MISMATCH, str(exc)) from None
+        if isinstance(value, int | float):
+            if entry.high is not None and value > entry.high:
+                raise ObjectAccessError(SdoAbortCode.VALUE_TOO_HIGH, f"{value} > {entry.high}")
+            if entry.low is not None and value < entry.low:
+                raise ObjectAccessError(SdoAbortCode.VALUE_TOO_LOW, f"{value} < {entry.low}")
         self.write(entry, value)
 
     def reset(self, first_index: int, last_index: int) -> None:

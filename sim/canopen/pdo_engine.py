@@ -7,31 +7,45 @@ every SDO write against the CiA 301 remapping procedure (invalidate the COB-ID, 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from operator import itemgetter
 
 from protocols import datatypes
 from protocols import pdo as pdo_codec
 from protocols.pdo import PdoEntry, PdoLayout, PdoLengthError
 from protocols.sdo import SdoAbortCode
-from sim.canopen.od_store import Entry, ObjectStore, SdoAbortError, Value
+from sim.canopen.od_store import Entry, ObjectAccessError, ObjectStore, Value, integer
 
 _PDO_LENGTH_ERROR = 0x8210  # EMCY: RPDO shorter than its mapping
 _PDO_LENGTH_EXCEEDED = 0x8220  # EMCY: RPDO longer than its mapping
 _COB_ID_EXTENDED = 1 << 29
 _INHIBIT_NS = 100_000  # 0x18xx sub 3 counts 100 us
 _EVENT_TIMER_NS = 1_000_000  # 0x18xx sub 5 counts ms
+_MAX_PDOS = 0x200  # CiA 301: up to 512 RPDOs and 512 TPDOs per node
 _TRANSMISSION_TYPES = frozenset(range(pdo_codec.TRANSMISSION_SYNC_MAX + 1)) | {
     pdo_codec.TRANSMISSION_EVENT_MANUFACTURER, pdo_codec.TRANSMISSION_EVENT_PROFILE}
 """Accepted by TPDOs and RPDOs alike; 241..253 (reserved, RTR-only) are refused."""
 
 
-def _getter(slots: tuple[int, ...]) -> Callable[[list[Value]], tuple[Value, ...]]:
-    """A function picking the mapped values out of the store's value list as a tuple
-    (operator.itemgetter, a C call, for two or more)."""
+Picker = Callable[[list[Value]], Sequence[int | float]]
+"""Picks the values a PDO maps out of the store's value list, in mapping order."""
+
+
+def _no_values(_values: list[Value]) -> Sequence[int | float]:
+    return ()
+
+
+def _getter(slots: tuple[int, ...]) -> Picker:
+    """The Picker of `slots`: operator.itemgetter, a C call (a one-slot slice for one).
+
+    Mapped entries are numeric (`mapped_entry` admits only types with a struct code), so
+    what it picks are ints and floats.
+    """
+    if not slots:
+        return _no_values
     if len(slots) == 1:
-        return lambda values, slot=slots[0]: (values[slot],)
-    return itemgetter(*slots) if slots else (lambda values: ())
+        return itemgetter(slice(slots[0], slots[0] + 1))
+    return itemgetter(*slots)
 
 
 class _Pdo:
@@ -49,28 +63,29 @@ class _Pdo:
     @property
     def valid(self) -> bool:
         """True when the COB-ID's bit 31 is clear."""
-        return not self.store.get(self.comm_index, 1) & pdo_codec.COB_ID_INVALID
+        return not self.store.integer(self.comm_index, 1) & pdo_codec.COB_ID_INVALID
 
     def mapped_entry(self, value: int) -> PdoEntry:
         """Check one mapping entry against the dictionary (CiA 301: 0x06040041 if unmappable)."""
         index, sub, bits = pdo_codec.split_mapping_entry(value)
         if not self.store.has(index, sub):
-            raise SdoAbortError(SdoAbortCode.CANNOT_BE_MAPPED, f"0x{index:04X}:{sub:02X} missing")
+            raise ObjectAccessError(SdoAbortCode.CANNOT_BE_MAPPED,
+                                    f"0x{index:04X}:{sub:02X} missing")
         entry = self.store.entry(index, sub)
         allowed = entry.readable if self.transmit else entry.writable
         size = datatypes.SIZES.get(entry.data_type)
         if not (entry.pdo_mappable and allowed and datatypes.STRUCT_CODES.get(entry.data_type)
                 and size is not None and bits == 8 * size):
-            raise SdoAbortError(SdoAbortCode.CANNOT_BE_MAPPED,
+            raise ObjectAccessError(SdoAbortCode.CANNOT_BE_MAPPED,
                                 f"0x{index:04X}:{sub:02X} with {bits} bits")
         return PdoEntry(index, sub, bits, entry.data_type)
 
     def mapping(self, count: int) -> tuple[PdoEntry, ...]:
         """The first `count` mapping entries, checked, and within 64 bits."""
-        entries = tuple(self.mapped_entry(self.store.get(self.map_index, sub))
+        entries = tuple(self.mapped_entry(self.store.integer(self.map_index, sub))
                         for sub in range(1, count + 1))
         if sum(e.bits for e in entries) > pdo_codec.MAX_BITS:
-            raise SdoAbortError(SdoAbortCode.PDO_LENGTH_EXCEEDED)
+            raise ObjectAccessError(SdoAbortCode.PDO_LENGTH_EXCEEDED)
         return entries
 
     def compile(self) -> None:
@@ -79,12 +94,12 @@ class _Pdo:
             self.layout, self.slots = None, ()
             return
         store = self.store
-        entries = self.mapping(store.get(self.map_index, 0))
+        entries = self.mapping(store.integer(self.map_index, 0))
         if not entries:
             self.layout, self.slots = None, ()
             return
-        self.layout = PdoLayout(store.get(self.comm_index, 1), store.get(self.comm_index, 2),
-                                entries)
+        self.layout = PdoLayout(store.integer(self.comm_index, 1),
+                                store.integer(self.comm_index, 2), entries)
         self.slots = tuple(store.entry(e.index, e.sub).slot for e in entries)
 
 
@@ -107,11 +122,12 @@ class TransmitPdo(_Pdo):
     def compile(self) -> None:
         super().compile()
         store, comm = self.store, self.comm_index
-        kind = store.get(comm, 2)
+        kind = store.integer(comm, 2)
         self.every_n_sync = kind if self.layout is not None and 1 <= kind <= 240 else 0
         self.event_driven = self.layout is not None and kind >= 254
-        self.inhibit_ns = store.get(comm, 3) * _INHIBIT_NS if store.has(comm, 3) else 0
-        self.event_timer_ns = store.get(comm, 5) * _EVENT_TIMER_NS if store.has(comm, 5) else 0
+        self.inhibit_ns = store.integer(comm, 3) * _INHIBIT_NS if store.has(comm, 3) else 0
+        self.event_timer_ns = (store.integer(comm, 5) * _EVENT_TIMER_NS if store.has(comm, 5)
+                               else 0)
         self.counter = 0
         self.last_data = None
         self.pick = _getter(self.slots)
@@ -133,25 +149,29 @@ class ReceivePdo(_Pdo):
     def compile(self) -> None:
         super().compile()
         self.synchronous = (self.layout is not None
-                            and pdo_codec.is_synchronous(self.store.get(self.comm_index, 2)))
+                            and pdo_codec.is_synchronous(self.store.integer(self.comm_index, 2)))
         self.pending = None
         self._entries = tuple(self.store.entry(e.index, e.sub) for e in self.layout.entries) \
             if self.layout is not None else ()
 
     def apply(self, data: bytes) -> None:
-        """Decode a frame into the store; a short frame is dropped with EMCY 0x8210."""
+        """Decode a frame into the store; a short frame is dropped with EMCY 0x8210, and so
+        is any frame of an RPDO that is not valid and mapped."""
+        layout = self.layout
+        if layout is None:
+            return
         try:
-            values = self.layout.unpack(data)
+            values = layout.unpack(data)
         except PdoLengthError:
             self._emcy(_PDO_LENGTH_ERROR)
             return
-        if len(data) > self.layout.size:
+        if len(data) > layout.size:
             self._emcy(_PDO_LENGTH_EXCEEDED)
         write = self.store.write
         for entry, value in zip(self._entries, values, strict=True):
             try:
                 write(entry, value)
-            except SdoAbortError:
+            except ObjectAccessError:
                 continue
 
 
@@ -167,9 +187,9 @@ class PdoEngine:
         self._send = send
         self._routes_changed = routes_changed
         self.tpdos = [TransmitPdo(store, pdo_codec.TPDO_COMM_BASE + i)
-                      for i in range(0x200) if self._exists(pdo_codec.TPDO_COMM_BASE + i)]
+                      for i in range(_MAX_PDOS) if self._exists(pdo_codec.TPDO_COMM_BASE + i)]
         self.rpdos = [ReceivePdo(store, pdo_codec.RPDO_COMM_BASE + i, emcy)
-                      for i in range(0x200) if self._exists(pdo_codec.RPDO_COMM_BASE + i)]
+                      for i in range(_MAX_PDOS) if self._exists(pdo_codec.RPDO_COMM_BASE + i)]
         self._sync_tpdos: tuple[TransmitPdo, ...] = ()
         self._event_tpdos: tuple[TransmitPdo, ...] = ()
         self._sync_rpdos: tuple[ReceivePdo, ...] = ()
@@ -186,7 +206,7 @@ class PdoEngine:
         for p in (*self.tpdos, *self.rpdos):
             try:
                 p.compile()
-            except SdoAbortError:
+            except ObjectAccessError:
                 p.layout, p.slots = None, ()
         self._refresh()
 
@@ -199,8 +219,12 @@ class PdoEngine:
 
     def routes(self) -> dict[int, Callable[[bytes], None]]:
         """CAN identifier -> frame handler of every valid RPDO."""
-        return {p.layout.can_id: (lambda data, p=p: self.receive(p, data))
-                for p in self.rpdos if p.layout is not None}
+        return {p.layout.can_id: self._receiver(p) for p in self.rpdos if p.layout is not None}
+
+    def _receiver(self, rpdo: ReceivePdo) -> Callable[[bytes], None]:
+        def receive(data: bytes) -> None:
+            self.receive(rpdo, data)
+        return receive
 
     def receive(self, rpdo: ReceivePdo, data: bytes) -> None:
         """An RPDO frame arrived: buffer it until SYNC or apply it now."""
@@ -233,7 +257,9 @@ class PdoEngine:
                 if tpdo.counter < n:
                     continue
                 tpdo.counter = 0
-                send(tpdo.layout.can_id, tpdo.layout.pack(tpdo.pick(values)))
+                layout = tpdo.layout
+                if layout is not None:
+                    send(layout.can_id, layout.pack(tpdo.pick(values)))
             else:
                 self._send_if_changed(tpdo, values, now_ns)
 
@@ -252,11 +278,14 @@ class PdoEngine:
             self._send_if_changed(tpdo, values, now_ns)
 
     def _send_if_changed(self, tpdo: TransmitPdo, values: list[Value], now_ns: int) -> None:
-        data = tpdo.layout.pack(tpdo.pick(values))
+        layout = tpdo.layout
+        if layout is None:
+            return
+        data = layout.pack(tpdo.pick(values))
         if data != tpdo.last_data:
             tpdo.last_data = data
             tpdo.last_sent_ns = now_ns
-            self._send(tpdo.layout.can_id, data)
+            self._send(layout.can_id, data)
 
     def restart(self) -> None:
         """Entering OPERATIONAL: cyclic counters restart and event TPDOs are sent afresh."""
@@ -268,15 +297,16 @@ class PdoEngine:
 
     def _install_hooks(self, p: _Pdo) -> None:
         store, comm, mapping = self._store, p.comm_index, p.map_index
-        store.on_write(comm, 1, lambda new, old: self._cob_id_written(p, new, old))
-        store.on_write(comm, 2, lambda new, old: self._type_written(p, new))
+        store.on_write(comm, 1, lambda new, old: self._cob_id_written(p, integer(new),
+                                                                      integer(old)))
+        store.on_write(comm, 2, lambda new, old: self._type_written(p, integer(new)))
         for sub in (3, 5):
             if store.has(comm, sub):
                 store.on_write(comm, sub, lambda new, old: self._recompile(p))
-        store.on_write(mapping, 0, lambda new, old: self._count_written(p, new))
+        store.on_write(mapping, 0, lambda new, old: self._count_written(p, integer(new)))
         sub = 1
         while store.has(mapping, sub):
-            store.on_write(mapping, sub, lambda new, old: self._entry_written(p, new))
+            store.on_write(mapping, sub, lambda new, old: self._entry_written(p, integer(new)))
             sub += 1
 
     def _recompile(self, p: _Pdo) -> None:
@@ -285,32 +315,35 @@ class PdoEngine:
 
     def _cob_id_written(self, p: _Pdo, new: int, old: int) -> None:
         if new & _COB_ID_EXTENDED:
-            raise SdoAbortError(SdoAbortCode.VALUE_RANGE_EXCEEDED, "29-bit COB-IDs unsupported")
+            raise ObjectAccessError(SdoAbortCode.VALUE_RANGE_EXCEEDED,
+                                    "29-bit COB-IDs unsupported")
         both_valid = not (new | old) & pdo_codec.COB_ID_INVALID
         if both_valid and (new ^ old) & pdo_codec.COB_ID_MASK:
-            raise SdoAbortError(SdoAbortCode.VALUE_RANGE_EXCEEDED,
-                                "COB-ID of a valid PDO cannot change")
+            raise ObjectAccessError(SdoAbortCode.VALUE_RANGE_EXCEEDED,
+                                    "COB-ID of a valid PDO cannot change")
         self._recompile(p)
 
     def _type_written(self, p: _Pdo, new: int) -> None:
         if new not in _TRANSMISSION_TYPES:
-            raise SdoAbortError(SdoAbortCode.VALUE_RANGE_EXCEEDED, f"transmission type {new}")
+            raise ObjectAccessError(SdoAbortCode.VALUE_RANGE_EXCEEDED,
+                                    f"transmission type {new}")
         self._recompile(p)
 
     def _check_remappable(self, p: _Pdo) -> None:
         if self.operational or p.valid:
-            raise SdoAbortError(SdoAbortCode.DEVICE_STATE,
-                                "remap only a PDO that is invalid, outside OPERATIONAL")
+            raise ObjectAccessError(SdoAbortCode.DEVICE_STATE,
+                                    "remap only a PDO that is invalid, outside OPERATIONAL")
 
     def _count_written(self, p: _Pdo, count: int) -> None:
         self._check_remappable(p)
         if not self._store.has(p.map_index, count):
-            raise SdoAbortError(SdoAbortCode.VALUE_TOO_HIGH, f"{count} mapping entries")
+            raise ObjectAccessError(SdoAbortCode.VALUE_TOO_HIGH, f"{count} mapping entries")
         p.mapping(count)
 
     def _entry_written(self, p: _Pdo, value: int) -> None:
         self._check_remappable(p)
         if self._store.get(p.map_index, 0):
-            raise SdoAbortError(SdoAbortCode.DEVICE_STATE, "set the mapping count to 0 first")
+            raise ObjectAccessError(SdoAbortCode.DEVICE_STATE,
+                                    "set the mapping count to 0 first")
         if value:
             p.mapped_entry(value)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from protocols import sdo
 from protocols.sdo import SdoAbortCode, SdoKind
-from sim.canopen.od_store import ObjectStore, SdoAbortError
+from sim.canopen.od_store import ObjectAccessError, ObjectStore
 
 
 @dataclass(slots=True)
@@ -58,9 +58,9 @@ class SdoServer:
             index, sub = self._transfer.index, self._transfer.sub
         try:
             if handler is None:
-                raise SdoAbortError(SdoAbortCode.COMMAND_SPECIFIER, frame.kind.value)
+                raise ObjectAccessError(SdoAbortCode.COMMAND_SPECIFIER, frame.kind.value)
             self._send(handler(frame))
-        except SdoAbortError as abort:
+        except ObjectAccessError as abort:
             self._transfer = None
             self._send(sdo.encode_abort(index, sub, abort.code))
 
@@ -73,9 +73,9 @@ class SdoServer:
         self._transfer = None
         entry = self._store.entry(frame.index, frame.sub)
         if not entry.writable:
-            raise SdoAbortError(SdoAbortCode.WRITE_OF_READ_ONLY)
+            raise ObjectAccessError(SdoAbortCode.WRITE_OF_READ_ONLY)
         if frame.size is not None and entry.size is not None and frame.size != entry.size:
-            raise SdoAbortError(SdoAbortCode.LENGTH_TOO_HIGH if frame.size > entry.size
+            raise ObjectAccessError(SdoAbortCode.LENGTH_TOO_HIGH if frame.size > entry.size
                                 else SdoAbortCode.LENGTH_TOO_LOW)
         self._transfer = _Transfer(True, frame.index, frame.sub, frame.size, bytearray())
         return sdo.encode_download_response(frame.index, frame.sub)
@@ -83,9 +83,9 @@ class SdoServer:
     def _segment_transfer(self, frame: sdo.SdoFrame, download: bool) -> _Transfer:
         transfer = self._transfer
         if transfer is None or transfer.download != download:
-            raise SdoAbortError(SdoAbortCode.COMMAND_SPECIFIER, "no transfer in progress")
+            raise ObjectAccessError(SdoAbortCode.COMMAND_SPECIFIER, "no transfer in progress")
         if frame.toggle != transfer.toggle:
-            raise SdoAbortError(SdoAbortCode.TOGGLE_BIT)
+            raise ObjectAccessError(SdoAbortCode.TOGGLE_BIT)
         transfer.toggle = not transfer.toggle
         return transfer
 
@@ -93,11 +93,11 @@ class SdoServer:
         transfer = self._segment_transfer(frame, download=True)
         transfer.data += frame.payload
         if transfer.size is not None and len(transfer.data) > transfer.size:
-            raise SdoAbortError(SdoAbortCode.LENGTH_TOO_HIGH)
+            raise ObjectAccessError(SdoAbortCode.LENGTH_TOO_HIGH)
         if frame.last:
             self._transfer = None
             if transfer.size is not None and len(transfer.data) != transfer.size:
-                raise SdoAbortError(SdoAbortCode.LENGTH_MISMATCH)
+                raise ObjectAccessError(SdoAbortCode.LENGTH_MISMATCH)
             self._store.download(transfer.index, transfer.sub, bytes(transfer.data))
         return sdo.encode_download_segment_response(frame.toggle)
 

@@ -13,16 +13,14 @@ import canopen
 
 from protocols import cobid, nmt
 from protocols.nmt import NmtCommand, NmtState
+from protocols.objects import COMMUNICATION_AREA, PRODUCER_HEARTBEAT_TIME, WHOLE_DICTIONARY
 from sim.canopen.emcy_producer import EmcyProducer
 from sim.canopen.od_store import ObjectStore, Value
 from sim.canopen.pdo_engine import PdoEngine
 from sim.canopen.sdo_server import SdoServer
 
 Send = Callable[[int, bytes], None]
-_PRODUCER_HEARTBEAT = 0x1017
 _NS_PER_MS = 1_000_000
-_COMMUNICATION = (0x1000, 0x1FFF)
-_EVERYTHING = (0x0000, 0xFFFF)
 
 
 def _discard(_cob_id: int, _data: bytes) -> None:
@@ -55,8 +53,8 @@ class SlaveNode:
         self.sdo = SdoServer(self.store, self._sdo_reply)
         self._sdo_tx = cobid.sdo_tx_cob_id(node_id)
         self._sdo_rx = cobid.sdo_rx_cob_id(node_id)
-        if self.store.has(_PRODUCER_HEARTBEAT):
-            self.store.on_write(_PRODUCER_HEARTBEAT, 0, self._heartbeat_written)
+        if self.store.has(PRODUCER_HEARTBEAT_TIME):
+            self.store.on_write(PRODUCER_HEARTBEAT_TIME, 0, self._heartbeat_written)
 
     def attach(self, send: Send, routes_changed: Callable[[], None]) -> None:
         """Connect the node to a bench: its transmit function and route-change callback."""
@@ -86,14 +84,14 @@ class SlaveNode:
 
     def boot(self) -> None:
         """Power on: restore the dictionary, send the boot-up frame, enter PRE-OPERATIONAL."""
-        self._reset(_EVERYTHING)
+        self._reset(WHOLE_DICTIONARY)
 
     def nmt(self, command: NmtCommand) -> None:
         """Act on an NMT command addressed to this node."""
         if command is NmtCommand.RESET_NODE:
-            self._reset(_EVERYTHING)
+            self._reset(WHOLE_DICTIONARY)
         elif command is NmtCommand.RESET_COMMUNICATION:
-            self._reset(_COMMUNICATION)
+            self._reset(COMMUNICATION_AREA)
         else:
             self._enter(nmt.next_state(self.state, command))
 
@@ -101,7 +99,7 @@ class SlaveNode:
         self.state = NmtState.INITIALISING
         self.pdos.operational = False
         self.store.reset(*area)
-        if area == _EVERYTHING:
+        if area == WHOLE_DICTIONARY:
             self.application_reset()
         self.sdo.reset()
         self.pdos.load()
@@ -122,7 +120,7 @@ class SlaveNode:
 
     def _heartbeat_period_ms(self) -> int:
         store = self.store
-        return store.get(_PRODUCER_HEARTBEAT) if store.has(_PRODUCER_HEARTBEAT) else 0
+        return store.integer(PRODUCER_HEARTBEAT_TIME) if store.has(PRODUCER_HEARTBEAT_TIME) else 0
 
     def _heartbeat_written(self, period_ms: Value, _previous: Value) -> None:
         self._start_heartbeat(int(period_ms))

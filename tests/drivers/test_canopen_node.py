@@ -26,7 +26,7 @@ def test_interpolation_time_period_refuses_what_0x60c2_cannot_hold():
 
 
 def node_on_sim(lockstep_bench, config=None):
-    sim, network, _ = lockstep_bench([sim_epos.EposDrive(1, 0)],
+    sim, network, _ = lockstep_bench([sim_epos.VirtualEpos4(1, 0)],
                                      free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]))
     return sim, network, CanopenNode(network, 1, load_od(EPOS4_EDS_PATH, 1), config)
 

@@ -41,7 +41,8 @@ def single(lockstep_bench):
     """A configured drive on a free motor: (drive, sim, lockstep, transmitted frames)."""
     sent = []
     sim, network, clock = lockstep_bench(
-        [sim_epos.EposDrive(NODE_ID, 0)], free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
+        [sim_epos.VirtualEpos4(NODE_ID, 0)],
+        free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: sent.append(msg) if tx else None)
     drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
     drive.configure()
@@ -127,7 +128,7 @@ def test_homing_on_the_current_position(single):
 def test_emcy_fault_raises_with_its_epos4_name_until_reset(lockstep_bench):
     fault = faults.FaultInjection(faults.FaultKind.DRIVE_FAULT, NODE_ID, at_s=0.02,
                                   emcy_code=0x8611)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
+    _, network, clock = lockstep_bench([sim_epos.VirtualEpos4(NODE_ID, 0)],
                                        free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
                                        faults=[fault])
     drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
@@ -146,7 +147,7 @@ def test_emcy_fault_raises_with_its_epos4_name_until_reset(lockstep_bench):
 
 
 def test_missing_node_is_reported_with_the_time_waited(lockstep_bench):
-    _, network, _ = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
+    _, network, _ = lockstep_bench([sim_epos.VirtualEpos4(NODE_ID, 0)],
                                    free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]))
     drive = EposDrive(network, 7, load_od(EPOS4_EDS_PATH, 7), UNITS, LIMITS, CONFIG)
     with pytest.raises(NodeMissingError, match=r"node 7 missing: .* within 0\.3"):
@@ -162,7 +163,7 @@ def test_device_abort_carries_code_meaning_and_object(single):
 
 def test_heartbeat_loss_is_detected_on_simulated_time(lockstep_bench):
     stop = faults.FaultInjection(faults.FaultKind.HEARTBEAT_STOP, NODE_ID, at_s=0.1)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
+    _, network, clock = lockstep_bench([sim_epos.VirtualEpos4(NODE_ID, 0)],
                                        free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
                                        faults=[stop])
     drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
@@ -177,7 +178,7 @@ def test_heartbeat_loss_is_detected_on_simulated_time(lockstep_bench):
 
 def test_silent_node_times_out_its_sdo(lockstep_bench):
     silent = faults.FaultInjection(faults.FaultKind.SILENT, NODE_ID, at_s=0.005)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
+    _, network, clock = lockstep_bench([sim_epos.VirtualEpos4(NODE_ID, 0)],
                                        free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
                                        faults=[silent])
     drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
@@ -253,7 +254,7 @@ def test_reference_dcf_node_configures_without_a_single_sdo_abort(lockstep_bench
     communication records with sub-indices 0-3 only) is configured and run without one abort."""
     frames = []
     sim, network, clock = lockstep_bench(
-        [sim_epos.EposDrive(NODE_ID, 0, od_path=reference_dcf)],
+        [sim_epos.VirtualEpos4(NODE_ID, 0, od_path=reference_dcf)],
         free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: frames.append(msg))
     od = load_od(reference_dcf, NODE_ID)
@@ -277,7 +278,7 @@ def test_three_drives_in_lock_step_see_every_tpdo_of_every_cycle(lockstep_bench)
     """The benchmark scenario: 3 drives, 1 SYNC + 6 TPDO + 3 RPDO per cycle, PD in CST."""
     nodes = (1, 2, 3)
     plant = free_motor.FreeMotorPlant([free_motor.FreeMotorParams(coulomb_nm=0.0)] * 3)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(n, n - 1) for n in nodes], plant)
+    _, network, clock = lockstep_bench([sim_epos.VirtualEpos4(n, n - 1) for n in nodes], plant)
     drives = [EposDrive(network, n, load_od(EPOS4_EDS_PATH, n), UNITS, LIMITS, CONFIG)
               for n in nodes]
     for drive in drives:

@@ -18,7 +18,7 @@ def node(lockstep_bench):
     """(CanopenNode on a virtual EPOS4 in pre-operational, frames it transmitted)."""
     sent = []
     _, network, _ = lockstep_bench(
-        [sim_epos.EposDrive(2, 0)], free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
+        [sim_epos.VirtualEpos4(2, 0)], free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: sent.append(bytes(msg.data)) if tx else None)
     node = CanopenNode(network, 2, load_od(EPOS4_EDS_PATH, 2))
     node.wait_ready()

@@ -28,7 +28,8 @@ def slider(lockstep_bench):
     """(configured slider at 40 mm, lockstep clock, frames transmitted)."""
     sent = []
     _, network, clock = lockstep_bench(
-        [sim_epos.EposDrive(NODE_ID, 0)], free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
+        [sim_epos.VirtualEpos4(NODE_ID, 0)],
+        free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: sent.append(msg) if tx else None)
     axis = SliderAxis(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS,
                       DriveConfig(profile_acceleration_rad_s2=2000.0,

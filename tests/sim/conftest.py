@@ -1,21 +1,33 @@
-"""Fixtures of the simulated-device tests: a raw CANopen master on a python-can virtual bus.
+"""Fixtures of the simulated-device tests: a raw CANopen master on a python-can virtual bus,
+and the `canopen` package's master against a SimBench served in a thread.
 
 The raw master (python-can + protocols codecs, no drivers) sends a frame, lets the SimBench
 handle it (`poll`, one thread pumps both ends) and collects what the devices answered.
+The canopen master (canopen.Network + BaseNode402) is an independent master, as across
+processes: SimBench.serve runs in its own thread, and both stop with bounded waits.
 """
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import can
+import canopen
 import pytest
+from canopen.sdo.exceptions import SdoAbortedError as CanopenSdoAbortedError
 
 from protocols import sdo
+from protocols.cia402 import Mode, State, state_from_statusword
+from protocols.emcy import decode_emcy
 from protocols.nmt import NmtCommand, encode_nmt
 from protocols.sdo import SdoKind
 from sim.faults import FaultInjection
 from sim.plant import Plant
+from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
 from sim.simbench import SimBench
 from sim.virtual_device import VirtualDevice
 
@@ -108,6 +120,22 @@ class RawMaster:
         """SDO read of an integer."""
         return int.from_bytes(self.upload(node_id, index, sub), "little", signed=signed)
 
+    def drive_state(self, node_id: int) -> State:
+        """CiA 402 state of a drive, from its statusword read by SDO."""
+        return state_from_statusword(self.read(node_id, 0x6041))
+
+    def enable(self, node_id: int, mode: Mode) -> None:
+        """Select `mode` and take a drive to OPERATION ENABLED by SDO."""
+        self.write(node_id, 0x6060, 0, mode, 1)
+        for controlword in (0x06, 0x07, 0x0F):
+            self.write(node_id, 0x6040, 0, controlword, 2)
+        assert self.drive_state(node_id) is State.OPERATION_ENABLED
+
+    def emcy_codes(self, node_id: int) -> list[int]:
+        """Error codes of every EMCY frame a node has sent, in order."""
+        return [decode_emcy(bytes(m.data)).error_code for m in self.frames
+                if m.arbitration_id == 0x80 + node_id]
+
 
 @pytest.fixture
 def make_bench(channel: str) -> Iterator[Callable[..., RawMaster]]:
@@ -129,3 +157,65 @@ def make_bench(channel: str) -> Iterator[Callable[..., RawMaster]]:
     yield make
     for bus in buses:
         bus.shutdown()
+
+
+@dataclass(frozen=True)
+class CanopenMaster:
+    """The `canopen` package's master of one simulated drive: its node, network and the
+    SimBench serving the drive."""
+
+    node: canopen.BaseNode402
+    network: canopen.Network
+    sim: SimBench
+
+    @staticmethod
+    def abort_code(call: Callable[..., object], *args: object) -> int:
+        """Code of the SDO abort that `call(*args)` provokes."""
+        with pytest.raises(CanopenSdoAbortedError) as caught:
+            call(*args)
+        return caught.value.code
+
+    @staticmethod
+    def wait(predicate: Callable[[], bool], timeout_s: float = 2.0) -> None:
+        """Wait (wall clock) until `predicate()` holds."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            assert time.monotonic() < deadline, "condition not met in time"
+            time.sleep(0.005)
+
+
+@pytest.fixture
+def canopen_master(channel: str) -> Iterator[Callable[[VirtualDevice, Path], CanopenMaster]]:
+    """Factory: a canopen master with the dictionary `eds_path` on a virtual channel and a
+    SimBench serving `drive` (on a free motor named "motor1") in a thread, booted."""
+    stops: list[Callable[[], None]] = []
+
+    def make(drive: VirtualDevice, eds_path: Path) -> CanopenMaster:
+        network = canopen.Network()
+        network.NOTIFIER_CYCLE = 0.05  # s: bounds the wait for its receive thread at disconnect
+        network.connect(interface="virtual", channel=channel)
+        node = canopen.BaseNode402(drive.node.node_id, str(eds_path))
+        network.add_node(node)
+        sim_bus = can.Bus(interface="virtual", channel=channel)
+        sim = SimBench(sim_bus, [drive], FreeMotorPlant([FreeMotorParams()]))
+        booted = threading.Event()
+        node.nmt.add_heartbeat_callback(lambda state: booted.set() if state == 0 else None)
+        stop = threading.Event()
+        server = threading.Thread(target=sim.serve, args=(stop,), name="simbench")
+        server.start()
+
+        def shut_down() -> None:
+            network.sync.stop()
+            stop.set()
+            server.join(timeout=2.0)
+            network.disconnect()
+            sim_bus.shutdown()
+            assert not server.is_alive(), "SimBench.serve did not stop"
+
+        stops.append(shut_down)
+        assert booted.wait(2.0), "no boot-up frame"
+        return CanopenMaster(node, network, sim)
+
+    yield make
+    for shut_down in stops:
+        shut_down()

@@ -12,7 +12,7 @@ import pytest
 from protocols.cia402 import Mode, State
 from protocols.emcy import decode_emcy
 from protocols.nmt import NmtCommand
-from sim.epos.drive import EposDrive
+from sim.epos.drive import VirtualEpos4
 from sim.faults import FaultInjection, FaultKind
 from sim.plant import PlantLimitError
 from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
@@ -20,7 +20,7 @@ from sim.simbench import SimBench
 
 
 def _drives_bench(make_bench, count=1, **kwargs):
-    drives = [EposDrive(n, n - 1) for n in range(1, count + 1)]
+    drives = [VirtualEpos4(n, n - 1) for n in range(1, count + 1)]
     raw = make_bench(drives, FreeMotorPlant([FreeMotorParams()] * count), **kwargs)
     for n in range(1, count + 1):
         raw.write(n, 0x6060, 0, Mode.CSP, 1)
@@ -100,7 +100,7 @@ class _Fenced(FreeMotorPlant):
 
 
 def test_plant_limit_faults_the_drive_of_its_axis(make_bench):
-    drive = EposDrive(1, 0)
+    drive = VirtualEpos4(1, 0)
     raw = make_bench([drive], _Fenced([FreeMotorParams()]))
     raw.nmt(NmtCommand.START)
     raw.write(1, 0x6060, 0, Mode.CSV, 1)
@@ -119,13 +119,13 @@ def test_bench_rejects_inconsistent_devices(channel):
     try:
         plant = FreeMotorPlant([FreeMotorParams()] * 2)
         with pytest.raises(ValueError, match="share a node-ID"):
-            SimBench(bus, [EposDrive(1, 0), EposDrive(1, 1)], plant)
+            SimBench(bus, [VirtualEpos4(1, 0), VirtualEpos4(1, 1)], plant)
         with pytest.raises(ValueError, match="same plant axis"):
-            SimBench(bus, [EposDrive(1, 0), EposDrive(2, 0)], plant)
+            SimBench(bus, [VirtualEpos4(1, 0), VirtualEpos4(2, 0)], plant)
         with pytest.raises(ValueError, match="not on the bench"):
-            SimBench(bus, [EposDrive(1, 0)], plant, faults=[FaultInjection("silent", 9)])
+            SimBench(bus, [VirtualEpos4(1, 0)], plant, faults=[FaultInjection("silent", 9)])
         with pytest.raises(ValueError, match="no axis"):
-            SimBench(bus, [EposDrive(1, "motor7")], plant)
+            SimBench(bus, [VirtualEpos4(1, "motor7")], plant)
         with pytest.raises(ValueError, match="negative"):
             FaultInjection("silent", 1, at_s=-1.0)
         with pytest.raises(ValueError, match="'unplugged' is not a valid FaultKind"):
@@ -137,7 +137,7 @@ def test_bench_rejects_inconsistent_devices(channel):
 def test_serve_in_real_time_beats_on_the_wall_clock(channel):
     master = can.Bus(interface="virtual", channel=channel)
     sim_bus = can.Bus(interface="virtual", channel=channel)
-    drive = EposDrive(1, 0)
+    drive = VirtualEpos4(1, 0)
     drive.node.store.commission(0x1017, 0, 20)  # ms
     sim = SimBench(sim_bus, [drive], FreeMotorPlant([FreeMotorParams()]), realtime=True)
     stop = threading.Event()

@@ -1,72 +1,29 @@
 """Acceptance: the `canopen` package's master drives a virtual EPOS4 served in a thread.
 
 canopen.Network + BaseNode402 (our EDS) on a python-can virtual channel, SimBench.serve in
-its own thread (an independent master, as across processes). Both are stopped at the end
-with bounded waits.
+its own thread (an independent master, as across processes); see the `canopen_master`
+fixture.
 """
 
 from __future__ import annotations
 
-import threading
-import time
-from collections.abc import Iterator
-
-import can
-import canopen
 import pytest
-from canopen.sdo.exceptions import SdoAbortedError
 
 from protocols.od import EPOS4_EDS_PATH
 from protocols.sdo import SdoAbortCode
-from sim.epos.drive import EposDrive
-from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
-from sim.simbench import SimBench
+from sim.epos.drive import VirtualEpos4
 
 NODE = 2
 SYNC_PERIOD_S = 0.002  # wall-clock SYNC period of the master; each SYNC is 1 ms simulated
 
 
 @pytest.fixture
-def master(channel: str) -> Iterator[tuple[canopen.BaseNode402, canopen.Network, SimBench]]:
-    network = canopen.Network()
-    network.NOTIFIER_CYCLE = 0.05  # s: bounds the wait for its receive thread at disconnect
-    network.connect(interface="virtual", channel=channel)
-    node = canopen.BaseNode402(NODE, str(EPOS4_EDS_PATH))
-    network.add_node(node)
-    sim_bus = can.Bus(interface="virtual", channel=channel)
-    sim = SimBench(sim_bus, [EposDrive(NODE, "motor1")], FreeMotorPlant([FreeMotorParams()]))
-    booted = threading.Event()
-    node.nmt.add_heartbeat_callback(lambda state: booted.set() if state == 0 else None)
-    stop = threading.Event()
-    server = threading.Thread(target=sim.serve, args=(stop,), name="simbench")
-    server.start()
-    try:
-        assert booted.wait(2.0), "no boot-up frame"
-        yield node, network, sim
-    finally:
-        network.sync.stop()
-        stop.set()
-        server.join(timeout=2.0)
-        network.disconnect()
-        sim_bus.shutdown()
-    assert not server.is_alive(), "SimBench.serve did not stop"
-
-
-def _abort_code(call, *args) -> int:
-    with pytest.raises(SdoAbortedError) as caught:
-        call(*args)
-    return caught.value.code
-
-
-def _wait(predicate, timeout_s: float = 2.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        assert time.monotonic() < deadline, "condition not met in time"
-        time.sleep(0.005)
+def master(canopen_master):
+    return canopen_master(VirtualEpos4(NODE, "motor1"), EPOS4_EDS_PATH)
 
 
 def test_sdo_reads_writes_and_abort_codes(master):
-    node, _, _ = master
+    node, _abort_code = master.node, master.abort_code
     assert node.sdo[0x1000].raw == 0x00020192
     assert node.sdo[0x1008].raw == "EPOS4"  # segmented upload
     node.sdo[0x1017].raw = 100
@@ -83,7 +40,7 @@ def test_sdo_reads_writes_and_abort_codes(master):
 
 
 def test_cia402_states_modes_and_remapped_pdos(master):
-    node, network, sim = master
+    node, network, sim, _wait = master.node, master.network, master.sim, master.wait
     node.nmt.state = "PRE-OPERATIONAL"
     node.tpdo.read()
     node.rpdo.read()

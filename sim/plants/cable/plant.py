@@ -20,6 +20,7 @@ a spring extended beyond its maximum, a carriage driven into a hard stop above t
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TypedDict
 
 import numpy as np
 
@@ -34,6 +35,14 @@ from sim.plants.cable.slider import ScrewSlider
 AXES = ("slider11", "slider12", "slider21", "slider22", "slider31", "slider32")
 NEGATIVE_END_ERROR = 0x8A80  # EPOS4 "negative limit switch error": crash at the idler end
 POSITIVE_END_ERROR = 0x8A81  # EPOS4 "positive limit switch error": crash at the far end
+
+
+class StiffnessCheck(TypedDict):
+    """The true stiffness noted at an apply_force on a new slider configuration."""
+
+    slider_positions_mm: dict[str, float]
+    stiffness_matrix_n_per_mm: list[list[float]]
+    eigenvalues_n_per_mm: list[float]
 
 
 def split_sliders(positions_m: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -56,10 +65,10 @@ class CablePlant:
                               zip(self.params.initial_slider_positions_m, slider.shaft_zero_m,
                                   strict=True))
         self._l1, self._l2 = split_sliders(self.params.initial_slider_positions_m)
-        x0 = self.params.initial_ee_position_m
-        if x0 is None:
-            x0 = model.forward_kinetostatics(self.robot, self._l1, self._l2, np.zeros(2))
-        self._x = np.array(x0, dtype=float)
+        initial_m = self.params.initial_ee_position_m
+        self._x = np.array(
+            model.forward_kinetostatics(self.robot, self._l1, self._l2, np.zeros(2))
+            if initial_m is None else initial_m, dtype=float)
         self._ee = CasterMass(self.params.end_effector, float(self._x[0]), float(self._x[1]))
         disturbance_seed, sensor_seed = np.random.SeedSequence(self.params.seed).spawn(2)
         self._disturbance = DisturbanceForce(self.params.disturbance,
@@ -70,7 +79,7 @@ class CablePlant:
         self._max_tension_n = [k * self.robot.max_spring_extension_m
                                for k in self.robot.spring_rate_n_per_m]
         self._applied_n = (0.0, 0.0)
-        self._stiffness_checks: list[dict[str, object]] = []
+        self._stiffness_checks: list[StiffnessCheck] = []
         self._over_extended = [False] * 3
         self._crashed = [False] * 6
         self._listeners: list[Callable[[], None]] = []

@@ -38,12 +38,13 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, is_dataclass
 from functools import cached_property
 
 import numpy as np
 
 from models import vsa
+from models.springs import SpringElement
 from sim.plant import PlantLimitError
 from sim.plants.vsa.params import VsaPlantParams
 from sim.plants.vsa.sensors import OutputEncoder, TorqueSensor
@@ -52,6 +53,13 @@ from sim.plants.vsa.spring_table import SpringTable
 AXES = ("motor1", "motor2")
 
 Vec3 = tuple[float, float, float]
+
+
+def _spring_parameters(spring: SpringElement) -> dict[str, object]:
+    """The parameters of a spring element, which is a dataclass (models.springs)."""
+    if not is_dataclass(spring) or isinstance(spring, type):
+        raise TypeError(f"spring element {spring!r} is not a dataclass instance")
+    return asdict(spring)
 
 
 class VsaPlant:
@@ -171,7 +179,7 @@ class VsaPlant:
             "units": dict(vsa.DATASHEET_UNITS),
             "preset_max_rad": model.preset_max_rad,
             "spring_kind": self.params.spring_kind,
-            "spring": asdict(model.spring1),
+            "spring": _spring_parameters(model.spring1),
             "spring_travel_rad": model.spring1.travel_rad,
             "harmonic_ratio": model.harmonic_ratio,
             "stage_ratio": model.stage_ratio,

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sim.epos.servo_loops import LoopGains, ServoLoops
+from sim.cia402.servo_loops import LoopGains, ServoLoops
 
 DT = 1e-4
 

@@ -6,7 +6,7 @@ import pytest
 
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.sdo import SdoAbortCode
-from sim.canopen.od_store import ObjectStore, SdoAbortError
+from sim.canopen.od_store import ObjectAccessError, ObjectStore
 
 
 @pytest.fixture
@@ -15,7 +15,7 @@ def store() -> ObjectStore:
 
 
 def _abort(call, *args) -> int:
-    with pytest.raises(SdoAbortError) as caught:
+    with pytest.raises(ObjectAccessError) as caught:
         call(*args)
     return caught.value.code
 
@@ -57,7 +57,7 @@ def test_a_vetoing_hook_restores_the_value(store):
     def hook(new, previous):
         seen.append((new, previous))
         if new > 100:
-            raise SdoAbortError(SdoAbortCode.VALUE_RANGE_EXCEEDED)
+            raise ObjectAccessError(SdoAbortCode.VALUE_RANGE_EXCEEDED)
 
     store.on_write(0x6071, 0, hook)
     store.download(0x6071, 0, (50).to_bytes(2, "little"))

@@ -9,12 +9,12 @@ import pytest
 
 from bench.benches.devices import build_single_drive, device_class
 from protocols.nmt import NmtCommand
-from sim.epos.drive import EposDrive
+from sim.epos.drive import VirtualEpos4
 from sim.sensors import EncoderNode, ForceSensorNode
 
 
 def test_device_kinds_by_name():
-    assert device_class("epos4") is EposDrive
+    assert device_class("epos4") is VirtualEpos4
     assert device_class("encoder") is EncoderNode
     assert device_class("force_sensor") is ForceSensorNode
     with pytest.raises(ValueError, match="unknown device kind 'vsa'"):
@@ -47,7 +47,7 @@ def test_single_drive_bench_from_a_run_configuration(channel):
         assert [p.inertia_kg_m2 for p in sim.plant.params] == [3e-5] * 3
         assert sim.substeps == 4 and not sim.realtime
         drive = sim.device(3)
-        assert isinstance(drive, EposDrive) and drive.axis == 2
+        assert isinstance(drive, VirtualEpos4) and drive.axis == 2
         assert drive.node.store.get(0x6076) == 300_000
         assert isinstance(sim.device(10), EncoderNode)
         assert sim.device(10).sensor == "motor1_angle_rad"

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.epos.profiles import TrapezoidProfile, VelocityRamp
+from sim.cia402.profiles import TrapezoidProfile, VelocityRamp
 
 DT = 1e-3
 

@@ -1,7 +1,10 @@
-"""Virtual EPOS4: CiA 402 states, modes, limits, faults, quick stop, homing and profiles.
+"""The simulated CiA 402 drive: states, modes, limits, faults, quick stop, homing, profiles.
 
-A raw master writes objects by SDO (acting at once) and sends SYNC; the drive sits on a free
-motor (J = 1e-5 kg m^2) of the shipped EPOS4-style EDS (4096 increments/rev, 0.5 N m rated).
+The behaviour CiA 402 defines runs on the plain CiA 402 drive and on the EPOS4 built on it
+(`drive_class`). A raw master writes objects by SDO (acting at once) and sends SYNC; the drive
+sits on a free motor (J = 1e-5 kg m^2) of its shipped EDS (4096 increments/rev, 0.5 N m
+rated: 500 mN m in the plain EDS, 500 000 micro-N m in the EPOS4 one). What only the plain
+drive does is at the end.
 """
 
 from __future__ import annotations
@@ -10,44 +13,46 @@ import math
 
 import pytest
 
-from protocols.cia402 import Mode, State, state_from_statusword
-from protocols.emcy import decode_emcy
+from protocols.cia402 import Mode, State
 from protocols.nmt import NmtCommand
+from protocols.objects import (
+    EPOS4_CURRENT_THRESHOLD_HOMING,
+    EPOS4_HOME_OFFSET_MOVE_DISTANCE,
+    EPOS4_HOME_POSITION,
+    EPOS4_MOTOR_DATA,
+)
+from protocols.od import CIA402_EDS_PATH
 from protocols.sdo import SdoAbortCode
 from protocols.units import DriveUnits
-from sim.epos.drive import EposDrive
+from sim.cia402.drive import VirtualCia402Drive
+from sim.epos.drive import VirtualEpos4
 from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
 
 NODE = 1
 UNITS = DriveUnits(4096, 500_000)
 
 
-def _bench(make_bench, **params):
-    """Raw master on a started drive over a free motor with `params`."""
-    raw = make_bench([EposDrive(NODE, "motor1")], FreeMotorPlant([FreeMotorParams(**params)]))
+@pytest.fixture(params=[VirtualCia402Drive, VirtualEpos4], ids=["cia402", "epos4"])
+def drive_class(request) -> type[VirtualCia402Drive]:
+    return request.param
+
+
+def _bench(make_bench, drive: VirtualCia402Drive, **params):
+    """Raw master on `drive`, started, over a free motor with `params`."""
+    raw = make_bench([drive], FreeMotorPlant([FreeMotorParams(**params)]))
     raw.nmt(NmtCommand.START, NODE)
     return raw
 
 
 @pytest.fixture
-def raw(make_bench):
-    return _bench(make_bench)
+def raw(make_bench, drive_class):
+    return _bench(make_bench, drive_class(NODE, "motor1"))
 
 
-def _state(raw) -> State:
-    return state_from_statusword(raw.read(NODE, 0x6041))
-
-
-def _enable(raw, mode: Mode) -> None:
-    raw.write(NODE, 0x6060, 0, mode, 1)
-    for controlword in (0x06, 0x07, 0x0F):
-        raw.write(NODE, 0x6040, 0, controlword, 2)
-    assert _state(raw) is State.OPERATION_ENABLED
-
-
-def _emcy_codes(raw) -> list[int]:
-    return [decode_emcy(bytes(m.data)).error_code for m in raw.frames
-            if m.arbitration_id == 0x80 + NODE]
+@pytest.fixture
+def plain(make_bench):
+    """Raw master on the plain CiA 402 drive."""
+    return _bench(make_bench, VirtualCia402Drive(NODE, "motor1"))
 
 
 def test_state_machine_acts_on_each_sdo_write_at_once(raw):
@@ -58,7 +63,7 @@ def test_state_machine_acts_on_each_sdo_write_at_once(raw):
                                      (0x07, State.SWITCHED_ON, 0x0223),
                                      (0x00, State.SWITCH_ON_DISABLED, 0x0240)):
         raw.write(NODE, 0x6040, 0, controlword, 2)
-        assert _state(raw) is state
+        assert raw.drive_state(NODE) is state
         assert word is None or raw.read(NODE, 0x6041) == word
 
 
@@ -81,7 +86,7 @@ def test_a_disabled_drive_applies_no_torque(raw):
 
 
 def test_cst_torque_is_limited_by_max_torque(raw):
-    _enable(raw, Mode.CST)
+    raw.enable(NODE, Mode.CST)
     raw.write(NODE, 0x6071, 0, 20, 2, signed=True)  # 10 mN m
     raw.sync(20)
     assert raw.read(NODE, 0x6077, signed=True) == 20
@@ -96,7 +101,7 @@ def test_cst_torque_is_limited_by_max_torque(raw):
 
 
 def test_csv_reaches_its_velocity_and_reports_it_in_rpm(raw):
-    _enable(raw, Mode.CSV)
+    raw.enable(NODE, Mode.CSV)
     raw.write(NODE, 0x60FF, 0, 3000, 4, signed=True)
     raw.sync(300)
     assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(3000, abs=15)
@@ -104,7 +109,7 @@ def test_csv_reaches_its_velocity_and_reports_it_in_rpm(raw):
 
 def test_csp_follows_a_ramp_and_faults_on_a_following_error(raw):
     drive = raw.sim.device(NODE)
-    _enable(raw, Mode.CSP)
+    raw.enable(NODE, Mode.CSP)
     for k in range(1, 201):
         drive.node.store.set(0x607A, 0, 40 * k)  # 40 increments per ms: 58.6 rpm
         raw.sync()
@@ -113,30 +118,8 @@ def test_csp_follows_a_ramp_and_faults_on_a_following_error(raw):
     raw.write(NODE, 0x6065, 0, 500, 4)
     drive.node.store.set(0x607A, 0, 20000)
     raw.sync(3)
-    assert _state(raw) is State.FAULT and raw.read(NODE, 0x603F) == 0x8611
-    assert _emcy_codes(raw) == [0x8611] and raw.read(NODE, 0x1001) & 0x01
-
-
-def test_targets_outside_the_software_limits_fault(raw):
-    drive = raw.sim.device(NODE)
-    raw.write(NODE, 0x607D, 1, -1000, 4, signed=True)
-    raw.write(NODE, 0x607D, 2, 1000, 4, signed=True)
-    _enable(raw, Mode.CSP)
-    drive.node.store.set(0x607A, 0, 900)
-    raw.sync(5)
-    assert _state(raw) is State.OPERATION_ENABLED
-    drive.node.store.set(0x607A, 0, 1100)
-    raw.sync()
-    assert _state(raw) is State.FAULT and raw.read(NODE, 0x603F) == 0x8A82
-    assert _emcy_codes(raw) == [0x8A82]
-    raw.write(NODE, 0x6040, 0, 0x00, 2)
-    raw.write(NODE, 0x6040, 0, 0x80, 2)  # fault reset on the rising edge of bit 7
-    assert _state(raw) is State.SWITCH_ON_DISABLED and raw.read(NODE, 0x603F) == 0
-    assert _emcy_codes(raw) == [0x8A82, 0x0000]
-    _enable(raw, Mode.PPM)
-    raw.write(NODE, 0x607A, 0, -2000, 4, signed=True)
-    raw.write(NODE, 0x6040, 0, 0x1F, 2)
-    assert _state(raw) is State.FAULT and _emcy_codes(raw)[-1] == 0x8A82
+    assert raw.drive_state(NODE) is State.FAULT and raw.read(NODE, 0x603F) == 0x8611
+    assert raw.emcy_codes(NODE) == [0x8611] and raw.read(NODE, 0x1001) & 0x01
 
 
 @pytest.mark.parametrize(("option", "final"), [(6, State.QUICK_STOP_ACTIVE),
@@ -144,23 +127,23 @@ def test_targets_outside_the_software_limits_fault(raw):
 def test_quick_stop_brakes_with_6085(raw, option, final):
     raw.write(NODE, 0x605A, 0, option, 2, signed=True)
     raw.write(NODE, 0x6085, 0, 20000, 4)  # rpm/s
-    _enable(raw, Mode.CSV)
+    raw.enable(NODE, Mode.CSV)
     raw.write(NODE, 0x60FF, 0, 2000, 4, signed=True)
     raw.sync(300)
     raw.write(NODE, 0x6040, 0, 0x0B, 2)  # quick stop
-    assert _state(raw) is State.QUICK_STOP_ACTIVE
+    assert raw.drive_state(NODE) is State.QUICK_STOP_ACTIVE
     raw.sync(95)  # 2000 rpm at 20000 rpm/s: 100 ms
-    assert _state(raw) is State.QUICK_STOP_ACTIVE
+    assert raw.drive_state(NODE) is State.QUICK_STOP_ACTIVE
     assert 0 < raw.read(NODE, 0x606C, signed=True) < 200
     raw.sync(15)
-    assert _state(raw) is final
+    assert raw.drive_state(NODE) is final
     assert abs(raw.read(NODE, 0x606C, signed=True)) < 10
     if final is State.QUICK_STOP_ACTIVE:
         assert raw.read(NODE, 0x6041) & 0x0400  # target reached: standing still
 
 
 def test_homing_on_the_current_position(raw):
-    _enable(raw, Mode.CST)
+    raw.enable(NODE, Mode.CST)
     raw.write(NODE, 0x6071, 0, 10, 2, signed=True)
     raw.sync(50)
     raw.write(NODE, 0x6071, 0, 0, 2, signed=True)
@@ -175,30 +158,11 @@ def test_homing_on_the_current_position(raw):
     assert raw.abort_code(raw.write, NODE, 0x6098, 0, 1, 1) == SdoAbortCode.VALUE_RANGE_EXCEEDED
 
 
-def test_homing_on_a_hard_stop_by_current_threshold(make_bench):
-    raw = _bench(make_bench, stop_low_rad=-2.0)
-    raw.write(NODE, 0x6098, 0, -4 & 0xFF, 1)
-    raw.write(NODE, 0x6099, 1, 300, 4)  # rpm
-    _enable(raw, Mode.HMM)
-    raw.write(NODE, 0x6040, 0, 0x1F, 2)
-    cycles = 0
-    while raw.read(NODE, 0x6041) & 0x1000 == 0:
-        raw.sync()
-        cycles += 1
-        assert cycles < 1000, "homing did not finish"
-    # 2 rad at 300 rpm (31.4 rad/s) after a 1000 rpm/s ramp: about 0.22 s to the stop
-    assert 150 < cycles < 400
-    assert raw.sim.plant.axis_position_rad(0) == pytest.approx(-2.0, abs=1e-3)
-    raw.sync()
-    assert abs(raw.read(NODE, 0x6064, signed=True)) <= 2
-    assert raw.sim.device(NODE).loops.demand_nm == pytest.approx(0.0, abs=0.06)
-
-
 def test_ppm_trapezoid_reaches_its_target_with_the_setpoint_handshake(raw):
     raw.write(NODE, 0x6081, 0, 600, 4)  # rpm: 62.8 rad/s
     raw.write(NODE, 0x6083, 0, 6000, 4)  # rpm/s: 628 rad/s^2
     raw.write(NODE, 0x6084, 0, 6000, 4)
-    _enable(raw, Mode.PPM)
+    raw.enable(NODE, Mode.PPM)
     target = 10 * 4096  # 10 revolutions: 62.8 rad
     raw.write(NODE, 0x607A, 0, target, 4, signed=True)
     raw.write(NODE, 0x6040, 0, 0x1F, 2)
@@ -233,7 +197,7 @@ def _position(raw) -> int:
 
 def test_ppm_buffers_a_setpoint_or_changes_at_once(raw):
     # EDS defaults 1000 rpm, 10000 rpm/s: 68267 increments/s after a 0.1 s ramp
-    _enable(raw, Mode.PPM)
+    raw.enable(NODE, Mode.PPM)
     _ppm_setpoint(raw, 20_000)  # about 0.39 s
     raw.sync(50)
     _ppm_setpoint(raw, 10_000)  # buffered: the first move completes first
@@ -254,7 +218,7 @@ def test_ppm_buffers_a_setpoint_or_changes_at_once(raw):
 
 
 def test_ppm_halt_brakes_and_release_resumes(raw):
-    _enable(raw, Mode.PPM)
+    raw.enable(NODE, Mode.PPM)
     _ppm_setpoint(raw, 40_000)  # about 0.69 s
     raw.sync(100)
     raw.write(NODE, 0x6040, 0, 0x10F, 2)  # halt: 0.1 s to stand still
@@ -269,22 +233,9 @@ def test_ppm_halt_brakes_and_release_resumes(raw):
     assert _position(raw) == pytest.approx(40_000, abs=10)
 
 
-def test_dropping_the_homing_start_bit_interrupts_homing(make_bench):
-    raw = _bench(make_bench, stop_high_rad=5.0)
-    raw.write(NODE, 0x6098, 0, -3 & 0xFF, 1)
-    _enable(raw, Mode.HMM)
-    raw.write(NODE, 0x6040, 0, 0x1F, 2)
-    raw.sync(100)
-    assert raw.read(NODE, 0x6041) & 0x1400 == 0  # in progress
-    raw.write(NODE, 0x6040, 0, 0x0F, 2)
-    assert raw.read(NODE, 0x6041) & 0x1400 == 0x0400  # interrupted
-    raw.sync(200)
-    assert abs(raw.read(NODE, 0x606C, signed=True)) < 5
-
-
 def test_pvm_ramps_to_its_velocity(raw):
     raw.write(NODE, 0x6083, 0, 10000, 4)
-    _enable(raw, Mode.PVM)
+    raw.enable(NODE, Mode.PVM)
     raw.write(NODE, 0x60FF, 0, 1000, 4, signed=True)
     raw.sync(50)
     assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(500, abs=30)
@@ -295,11 +246,11 @@ def test_pvm_ramps_to_its_velocity(raw):
 
 def test_reset_node_disables_the_drive_and_restarts_counting(raw):
     drive = raw.sim.device(NODE)
-    _enable(raw, Mode.CSV)
+    raw.enable(NODE, Mode.CSV)
     raw.write(NODE, 0x60FF, 0, 600, 4, signed=True)
     raw.sync(200)
     raw.nmt(NmtCommand.RESET_NODE, NODE)
-    assert _state(raw) is State.SWITCH_ON_DISABLED
+    assert raw.drive_state(NODE) is State.SWITCH_ON_DISABLED
     assert raw.read(NODE, 0x6060) == 1 and raw.read(NODE, 0x60FF) == 0
     assert abs(raw.read(NODE, 0x6064, signed=True)) < 5
     raw.sync(5)
@@ -312,34 +263,71 @@ def test_position_actual_wraps_round_the_integer32_range(raw):
     assert raw.read(NODE, 0x6064, signed=True) == -(2**31) + 100
 
 
-def test_a_drive_from_the_reference_dcf_boots_answers_and_runs(make_bench, reference_dcf):
-    drive = EposDrive(NODE, 0, od_path=reference_dcf)
-    raw = make_bench([drive], FreeMotorPlant([FreeMotorParams(stop_high_rad=3.0)]))
-    assert [(m.arbitration_id, bytes(m.data)) for m in raw.frames] == [(0x701, b"\x00")]
-    assert raw.read(NODE, 0x1018, 1) == 0xFB  # maxon
-    assert raw.upload(NODE, 0x1008).startswith(b"EPOS4")
-    assert not drive.node.store.has(0x1006)
-    raw.write(NODE, 0x60C2, 1, 2, 1)
-    raw.write(NODE, 0x60C2, 2, -3 & 0xFF, 1)  # 2 * 10^-3 s per SYNC
-    raw.nmt(NmtCommand.START, NODE)
-    _enable(raw, Mode.CSV)
-    raw.write(NODE, 0x60FF, 0, -500, 4, signed=True)
-    frames = raw.sync(100)
-    assert raw.sim.plant.time_s == pytest.approx(0.2)
-    assert {m.arbitration_id for m in frames} >= {0x181}
-    assert raw.read(NODE, 0x606C, signed=True) == pytest.approx(-500, abs=10)
-    # homing -3 against the stop at 3 rad: 0x30B2 threshold (mA) with 0x3001:05 (uN m/A),
-    # then 0x30B1 increments back off the stop; the home position 0x30B0 is 0
-    increments_per_rad = drive.increments_per_rev / (2 * math.pi)
-    raw.write(NODE, 0x30B1, 0, round(0.5 * increments_per_rad), 4, signed=True)
-    raw.write(NODE, 0x6098, 0, -3 & 0xFF, 1)
-    raw.write(NODE, 0x6099, 1, 600, 4)  # rpm
-    raw.write(NODE, 0x6060, 0, Mode.HMM, 1)
-    raw.write(NODE, 0x6040, 0, 0x1F, 2)
-    for _ in range(2000):
-        raw.sync()
-        if raw.read(NODE, 0x6041) & 0x1400 == 0x1400:
-            break
-    assert raw.read(NODE, 0x6041) & 0x1400 == 0x1400
-    assert raw.sim.plant.axis_position_rad(0) == pytest.approx(2.5, abs=0.01)
-    assert abs(raw.read(NODE, 0x6064, signed=True)) <= 10
+# --- the plain CiA 402 drive ----------------------------------------------------------------
+
+def test_the_plain_drive_has_no_vendor_objects(plain):
+    store = plain.sim.device(NODE).node.store
+    assert not any(store.has(index) or store.has(index, 1)
+                   for index in range(0x2000, 0x6000))  # the manufacturer-specific area
+    for index in (EPOS4_MOTOR_DATA, EPOS4_HOME_POSITION, EPOS4_HOME_OFFSET_MOVE_DISTANCE,
+                  EPOS4_CURRENT_THRESHOLD_HOMING):
+        assert plain.abort_code(plain.upload, NODE, index, 0) \
+            == SdoAbortCode.OBJECT_DOES_NOT_EXIST
+    assert plain.read(NODE, 0x1018, 1) == 0  # no vendor-ID
+    assert plain.upload(NODE, 0x1008) == b"CiA 402 servo drive"
+    assert plain.read(NODE, 0x605A, signed=True) == 2  # the CiA 402 default
+    assert plain.abort_code(plain.write, NODE, 0x6098, 0, -3 & 0xFF, 1) \
+        == SdoAbortCode.VALUE_RANGE_EXCEEDED  # no current-threshold homing
+
+
+def test_rated_torque_is_in_milli_nm_and_scales_the_per_mille_torques(make_bench):
+    raw = _bench(make_bench, VirtualCia402Drive(NODE, "motor1", rated_torque_nm=0.3))
+    assert raw.read(NODE, 0x6076) == 300  # mN m
+    raw.enable(NODE, Mode.CST)
+    raw.write(NODE, 0x6071, 0, 100, 2, signed=True)  # 10 % of 0.3 N m
+    raw.sync(20)
+    assert raw.read(NODE, 0x6077, signed=True) == 100
+    assert raw.sim.plant.read_sensor("motor1_torque_nm") == pytest.approx(0.03, rel=1e-6)
+    raw.write(NODE, 0x6076, 0, 600, 4)
+    raw.sync(20)
+    assert raw.sim.plant.read_sensor("motor1_torque_nm") == pytest.approx(0.06, rel=1e-6)
+
+
+def test_targets_beyond_the_software_limits_are_limited_to_them(plain):
+    drive = plain.sim.device(NODE)
+    plain.write(NODE, 0x607D, 1, -1000, 4, signed=True)
+    plain.write(NODE, 0x607D, 2, 1000, 4, signed=True)
+    plain.enable(NODE, Mode.CSP)
+    drive.node.store.set(0x607A, 0, 1100)
+    plain.sync(100)
+    assert plain.drive_state(NODE) is State.OPERATION_ENABLED
+    assert plain.read(NODE, 0x6064, signed=True) == pytest.approx(1000, abs=2)
+    plain.enable(NODE, Mode.PPM)
+    plain.write(NODE, 0x607A, 0, -2000, 4, signed=True)
+    plain.write(NODE, 0x6040, 0, 0x1F, 2)
+    plain.write(NODE, 0x6040, 0, 0x0F, 2)
+    plain.sync(200)
+    assert plain.drive_state(NODE) is State.OPERATION_ENABLED
+    assert plain.read(NODE, 0x6064, signed=True) == pytest.approx(-1000, abs=10)
+    assert plain.emcy_codes(NODE) == []
+
+
+def test_homing_on_the_current_position_sets_the_home_offset(plain):
+    plain.write(NODE, 0x607C, 0, 1234, 4, signed=True)
+    plain.write(NODE, 0x6098, 0, 37, 1)
+    plain.enable(NODE, Mode.HMM)
+    plain.write(NODE, 0x6040, 0, 0x1F, 2)
+    assert plain.read(NODE, 0x6041) & 0x1400 == 0x1400
+    plain.sync()
+    assert plain.read(NODE, 0x6064, signed=True) == pytest.approx(1234, abs=2)
+
+
+def test_without_max_torque_the_limit_is_twice_the_rated_torque(make_bench, tmp_path):
+    eds = CIA402_EDS_PATH.read_text()
+    start = eds.index("[6072]")  # the section up to the next object goes
+    path = tmp_path / "no_6072.eds"
+    path.write_text(eds[:start] + eds[eds.index("[6076]", start):])
+    drive = VirtualCia402Drive(NODE, "motor1", od_path=path)
+    _bench(make_bench, drive)
+    assert not drive.node.store.has(0x6072)
+    assert drive.loops.limit_nm == pytest.approx(1.0)

@@ -1,46 +1,62 @@
-"""CiA 402 modes of operation of the virtual EPOS drive: CST, CSV, CSP, PVM and PPM.
+"""CiA 402 modes of operation of a simulated drive: CST, CSV, CSP, PVM and PPM.
 
 Each mode turns the drive's set-point objects into a torque law for the plant substeps and
-reports its mode-specific statusword bits (10 target reached, 12). A mode object lives as
-long as its drive; `start` takes over the current motion without a jump.
+reports its mode-specific statusword bits (10 target reached, 12). A mode object lives from
+one power-on of its drive to the next; `start` takes over the current motion without a jump.
+Modes reach the drive only through the DriveHost protocol.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from protocols.cia402 import Controlword, Statusword
-from sim.epos.profiles import TrapezoidProfile, VelocityRamp
+from protocols.objects import (
+    FOLLOWING_ERROR_WINDOW,
+    MAX_PROFILE_VELOCITY,
+    POSITION_WINDOW,
+    PROFILE_ACCELERATION,
+    PROFILE_DECELERATION,
+    PROFILE_VELOCITY,
+    TARGET_POSITION,
+    TARGET_TORQUE,
+    TARGET_VELOCITY,
+    TORQUE_OFFSET,
+    VELOCITY_OFFSET,
+)
+from sim.cia402.drive_host import DriveHost
+from sim.cia402.profiles import TrapezoidProfile, VelocityRamp
 
-if TYPE_CHECKING:
-    from sim.epos.drive import EposDrive
-
-SOFTWARE_LIMIT_ERROR = 0x8A82
 FOLLOWING_ERROR = 0x8611
+"""EMCY / 0x603F code of a following error (CiA 402)."""
 _WINDOW_DISABLED = 0xFFFFFFFF
 
 
 class OperatingMode:
-    """Base of a mode: access to the drive, its plant axis and its dictionary."""
+    """Base of a mode: its drive (`host`), the servo loops and reads of the dictionary."""
 
-    def __init__(self, drive: EposDrive) -> None:
-        self.drive = drive
-        self.values = drive.node.store.values
-        self.loops = drive.loops
+    def __init__(self, host: DriveHost) -> None:
+        self.host = host
+        self.store = host.store
+        self.loops = host.loops
         self.status_bits = 0
-        self._position = drive.plant.axis_position_rad
-        self._velocity = drive.plant.axis_velocity_rad_s
-        self._axis = drive.axis
-        self._following_window = self.slot(0x6065)
+        self._position_rad = host.position_rad
+        self._velocity_rad_s = host.velocity_rad_s
+        self._following_window = self.slot(FOLLOWING_ERROR_WINDOW)
 
     def slot(self, index: int, sub: int = 0) -> int | None:
-        """Store slot of an object, None when the dictionary lacks it (reads as 0)."""
-        store = self.drive.node.store
+        """Store slot of an optional object, None when the dictionary lacks it (reads as 0)."""
+        store = self.store
         return store.entry(index, sub).slot if store.has(index, sub) else None
+
+    def required_slot(self, index: int, sub: int = 0) -> int:
+        """Store slot of an object the mode cannot run without."""
+        if not self.store.has(index, sub):
+            raise ValueError(f"{type(self).__name__} needs object 0x{index:04X}:{sub:02X}, "
+                             "which the drive's dictionary lacks")
+        return self.store.entry(index, sub).slot
 
     def read(self, slot: int | None) -> int:
         """Value at a slot from `slot()`, 0 for a missing object."""
-        return 0 if slot is None else self.values[slot]
+        return 0 if slot is None else self.store.integer_at(slot)
 
     def start(self) -> None:
         """The drive enters OPERATION ENABLED in this mode, or switches to it while enabled."""
@@ -62,34 +78,39 @@ class OperatingMode:
         """Fault 0x8611 when |error| exceeds the following error window 0x6065."""
         if self._following_window is None:
             return
-        window = self.values[self._following_window]
+        window = self.store.integer_at(self._following_window)
         if window != _WINDOW_DISABLED and \
-                abs(error_rad) > self.drive.units.increments_to_rad(window):
-            self.drive.raise_fault(FOLLOWING_ERROR)
-
-    def within_limits(self, increments: int) -> bool:
-        """False (and fault 0x8A82) for a target outside the software limits 0x607D.
-
-        Limits with min >= max (the EPOS4 factory 0, 0) are off.
-        """
-        store = self.drive.node.store
-        if not store.has(0x607D, 2):
-            return True
-        low, high = store.get(0x607D, 1), store.get(0x607D, 2)
-        if low < high and not low <= increments <= high:
-            self.drive.raise_fault(SOFTWARE_LIMIT_ERROR)
-            return False
-        return True
+                abs(error_rad) > self.host.units.increments_to_rad(window):
+            self.host.raise_fault(FOLLOWING_ERROR)
 
 
 class ProfileFollower(OperatingMode):
     """A mode whose position loop tracks a trapezoidal profile, then holds its end (PPM, the
     moves of homing)."""
 
-    def __init__(self, drive: EposDrive) -> None:
-        super().__init__(drive)
+    def __init__(self, host: DriveHost) -> None:
+        super().__init__(host)
         self._profile: TrapezoidProfile | None = None
         self._demand_rad = 0.0
+
+    @property
+    def demand_rad(self) -> float:
+        """Position demand (rad, drive frame): on the profile, or held."""
+        return self._demand_rad
+
+    @property
+    def moving(self) -> bool:
+        """True while a profile is being followed."""
+        return self._profile is not None and not self._profile.done
+
+    def hold(self, position_rad: float) -> None:
+        """Drop any profile and hold `position_rad` (drive frame)."""
+        self._profile = None
+        self._demand_rad = position_rad
+
+    def follow(self, profile: TrapezoidProfile) -> None:
+        """Follow `profile` from the next substep on."""
+        self._profile = profile
 
     def follow_profile(self, dt_s: float) -> float:
         """Motor torque (N m) of the position loop on the profile advanced by `dt_s` (s), with
@@ -100,9 +121,8 @@ class ProfileFollower(OperatingMode):
             profile.advance(dt_s)
             self._demand_rad = profile.position_rad
             feedforward = profile.velocity_rad_s
-        return self.loops.position(dt_s, self._demand_rad,
-                                   self._position(self._axis) - self.drive.zero_rad,
-                                   self._velocity(self._axis), feedforward)
+        return self.loops.position(dt_s, self._demand_rad, self._position_rad(),
+                                   self._velocity_rad_s(), feedforward)
 
 
 class NoMode(OperatingMode):
@@ -115,10 +135,10 @@ class NoMode(OperatingMode):
 class CyclicTorque(OperatingMode):
     """CST: torque = target torque 0x6071 + torque offset 0x60B2 (per-mille of 0x6076)."""
 
-    def __init__(self, drive: EposDrive) -> None:
-        super().__init__(drive)
-        self._target = self.slot(0x6071)
-        self._offset = self.slot(0x60B2)
+    def __init__(self, host: DriveHost) -> None:
+        super().__init__(host)
+        self._target = self.required_slot(TARGET_TORQUE)
+        self._offset = self.slot(TORQUE_OFFSET)
         self._demand_nm = 0.0
 
     def start(self) -> None:
@@ -126,8 +146,8 @@ class CyclicTorque(OperatingMode):
         self.status_bits = Statusword.DRIVE_FOLLOWS
 
     def begin_cycle(self, dt_s: float) -> None:
-        permille = self.values[self._target] + self.read(self._offset)
-        self._demand_nm = self.drive.units.permille_to_nm(permille)
+        permille = self.store.integer_at(self._target) + self.read(self._offset)
+        self._demand_nm = self.host.units.permille_to_nm(permille)
 
     def torque_nm(self, dt_s: float) -> float:
         return self.loops.torque(dt_s, self._demand_nm)
@@ -136,39 +156,40 @@ class CyclicTorque(OperatingMode):
 class CyclicVelocity(OperatingMode):
     """CSV: velocity loop on target velocity 0x60FF + offset 0x60B1, torque offset 0x60B2."""
 
-    def __init__(self, drive: EposDrive) -> None:
-        super().__init__(drive)
-        self._target = self.slot(0x60FF)
-        self._offset = self.slot(0x60B1)
-        self._torque_offset = self.slot(0x60B2)
+    def __init__(self, host: DriveHost) -> None:
+        super().__init__(host)
+        self._target = self.required_slot(TARGET_VELOCITY)
+        self._offset = self.slot(VELOCITY_OFFSET)
+        self._torque_offset = self.slot(TORQUE_OFFSET)
         self._demand_rad_s = 0.0
         self._feedforward_nm = 0.0
 
     def start(self) -> None:
-        self._demand_rad_s = self._velocity(self._axis)
+        self._demand_rad_s = self._velocity_rad_s()
         self._feedforward_nm = 0.0
         self.status_bits = Statusword.DRIVE_FOLLOWS
 
     def begin_cycle(self, dt_s: float) -> None:
-        units = self.drive.units
-        self._demand_rad_s = units.rpm_to_rad_s(self.values[self._target]
+        units = self.host.units
+        self._demand_rad_s = units.rpm_to_rad_s(self.store.integer_at(self._target)
                                                 + self.read(self._offset))
         self._feedforward_nm = units.permille_to_nm(self.read(self._torque_offset))
 
     def torque_nm(self, dt_s: float) -> float:
-        return self.loops.velocity(dt_s, self._demand_rad_s, self._velocity(self._axis),
+        return self.loops.velocity(dt_s, self._demand_rad_s, self._velocity_rad_s(),
                                    self._feedforward_nm)
 
 
 class CyclicPosition(OperatingMode):
     """CSP: target position 0x607A, interpolated linearly over the cycle with the matching
-    velocity feed-forward (+ 0x60B1), torque offset 0x60B2; following error and limits."""
+    velocity feed-forward (+ 0x60B1), torque offset 0x60B2; following error; the drive's
+    software limits decide what becomes of a target beyond them."""
 
-    def __init__(self, drive: EposDrive) -> None:
-        super().__init__(drive)
-        self._target = self.slot(0x607A)
-        self._velocity_offset = self.slot(0x60B1)
-        self._torque_offset = self.slot(0x60B2)
+    def __init__(self, host: DriveHost) -> None:
+        super().__init__(host)
+        self._target = self.required_slot(TARGET_POSITION)
+        self._velocity_offset = self.slot(VELOCITY_OFFSET)
+        self._torque_offset = self.slot(TORQUE_OFFSET)
         self._demand_rad = 0.0
         self._target_rad = 0.0
         self._slope_rad_s = 0.0
@@ -176,15 +197,15 @@ class CyclicPosition(OperatingMode):
         self._feedforward_nm = 0.0
 
     def start(self) -> None:
-        self._demand_rad = self._target_rad = self.drive.position_rad()
+        self._demand_rad = self._target_rad = self._position_rad()
         self._slope_rad_s = self._offset_rad_s = self._feedforward_nm = 0.0
         self.status_bits = Statusword.DRIVE_FOLLOWS
 
     def begin_cycle(self, dt_s: float) -> None:
-        increments = self.values[self._target]
-        if not self.within_limits(increments):
+        increments = self.host.accepted_target(self.store.integer_at(self._target))
+        if increments is None:
             return
-        units = self.drive.units
+        units = self.host.units
         target = units.increments_to_rad(increments)
         self._demand_rad = self._target_rad
         self._slope_rad_s = (target - self._target_rad) / dt_s
@@ -195,27 +216,26 @@ class CyclicPosition(OperatingMode):
     def torque_nm(self, dt_s: float) -> float:
         slope = self._slope_rad_s
         self._demand_rad += slope * dt_s
-        return self.loops.position(dt_s, self._demand_rad,
-                                   self._position(self._axis) - self.drive.zero_rad,
-                                   self._velocity(self._axis), slope + self._offset_rad_s,
+        return self.loops.position(dt_s, self._demand_rad, self._position_rad(),
+                                   self._velocity_rad_s(), slope + self._offset_rad_s,
                                    self._feedforward_nm)
 
     def end_cycle(self) -> None:
         self._demand_rad = self._target_rad
-        self.check_following_error(self._target_rad - self.drive.position_rad())
+        self.check_following_error(self._target_rad - self._position_rad())
 
 
 class ProfileVelocity(OperatingMode):
     """PVM: ramp to target velocity 0x60FF with 0x6083 / 0x6084; halt (bit 8) ramps to 0."""
 
-    def __init__(self, drive: EposDrive) -> None:
-        super().__init__(drive)
-        self._target = self.slot(0x60FF)
+    def __init__(self, host: DriveHost) -> None:
+        super().__init__(host)
+        self._target = self.required_slot(TARGET_VELOCITY)
         self._ramp = VelocityRamp(0.0, 0.0, 1.0, 1.0)
         self._halted = False
 
     def start(self) -> None:
-        v = self._velocity(self._axis)
+        v = self._velocity_rad_s()
         self._ramp = VelocityRamp(v, v, 1.0, 1.0)
         self._halted = False
 
@@ -223,13 +243,14 @@ class ProfileVelocity(OperatingMode):
         self._halted = bool(controlword & Controlword.HALT)
 
     def begin_cycle(self, dt_s: float) -> None:
-        units, ramp = self.drive.units, self._ramp
-        ramp.target_rad_s = 0.0 if self._halted else units.rpm_to_rad_s(self.values[self._target])
-        ramp.accel_rad_s2 = units.rpm_s_to_rad_s2(self.drive.node.store.get(0x6083))
-        ramp.decel_rad_s2 = units.rpm_s_to_rad_s2(self.drive.node.store.get(0x6084))
+        units, ramp, store = self.host.units, self._ramp, self.store
+        ramp.target_rad_s = 0.0 if self._halted else \
+            units.rpm_to_rad_s(store.integer_at(self._target))
+        ramp.accel_rad_s2 = units.rpm_s_to_rad_s2(store.integer(PROFILE_ACCELERATION))
+        ramp.decel_rad_s2 = units.rpm_s_to_rad_s2(store.integer(PROFILE_DECELERATION))
 
     def torque_nm(self, dt_s: float) -> float:
-        return self.loops.velocity(dt_s, self._ramp.advance(dt_s), self._velocity(self._axis))
+        return self.loops.velocity(dt_s, self._ramp.advance(dt_s), self._velocity_rad_s())
 
     def end_cycle(self) -> None:
         self.status_bits = Statusword.TARGET_REACHED if self._ramp.done else 0
@@ -241,13 +262,14 @@ class ProfilePosition(ProfileFollower):
     New set-point on the 0 -> 1 edge of bit 4 (acknowledged in statusword bit 12 until bit 4
     drops), bit 5 change immediately (else one set-point is buffered), bit 6 relative to the
     last target, bit 8 halt (brake with 0x6084, resume on release). Bit 10 target reached:
-    the move is done and the position within the window 0x6067.
+    the move is done and the position within the window 0x6067. The drive's software limits
+    decide what becomes of a target beyond them.
     """
 
-    def __init__(self, drive: EposDrive) -> None:
-        super().__init__(drive)
-        self._target = self.slot(0x607A)
-        self._window = self.slot(0x6067)
+    def __init__(self, host: DriveHost) -> None:
+        super().__init__(host)
+        self._target = self.required_slot(TARGET_POSITION)
+        self._window = self.slot(POSITION_WINDOW)
         self._pending_rad: float | None = None
         self._target_increments = 0
         self._target_rad = 0.0
@@ -255,28 +277,30 @@ class ProfilePosition(ProfileFollower):
         self._halted = False
 
     def start(self) -> None:
-        self._demand_rad = self._target_rad = self.drive.position_rad()
-        self._target_increments = self.drive.units.rad_to_increments(self._target_rad)
+        self._demand_rad = self._target_rad = self._position_rad()
+        self._target_increments = self.host.units.rad_to_increments(self._target_rad)
         self._profile, self._pending_rad = None, None
         self._acknowledged = self._halted = False
         self.status_bits = Statusword.TARGET_REACHED
 
     def _move_to(self, target_rad: float) -> None:
-        store, units = self.drive.node.store, self.drive.units
-        speed_rpm = min(store.get(0x6081), store.get(0x607F)) if store.has(0x607F) \
-            else store.get(0x6081)
+        store, units = self.store, self.host.units
+        speed_rpm = store.integer(PROFILE_VELOCITY)
+        if store.has(MAX_PROFILE_VELOCITY):
+            speed_rpm = min(speed_rpm, store.integer(MAX_PROFILE_VELOCITY))
         previous = self._profile
         velocity = previous.velocity_rad_s if previous is not None and not previous.done else 0.0
         self._profile = TrapezoidProfile(
             self._demand_rad, velocity, target_rad, units.rpm_to_rad_s(speed_rpm),
-            units.rpm_s_to_rad_s2(store.get(0x6083)), units.rpm_s_to_rad_s2(store.get(0x6084)))
+            units.rpm_s_to_rad_s2(store.integer(PROFILE_ACCELERATION)),
+            units.rpm_s_to_rad_s2(store.integer(PROFILE_DECELERATION)))
 
     def _halt(self) -> None:
         profile = self._profile
         if profile is None or profile.done:
             return
         v = profile.velocity_rad_s
-        decel = self.drive.units.rpm_s_to_rad_s2(self.drive.node.store.get(0x6084))
+        decel = self.host.units.rpm_s_to_rad_s2(self.store.integer(PROFILE_DECELERATION))
         stop_rad = self._demand_rad + v * abs(v) / (2.0 * decel)
         self._profile = TrapezoidProfile(self._demand_rad, v, stop_rad, max(abs(v), 1e-9),
                                          decel, decel)
@@ -295,12 +319,14 @@ class ProfilePosition(ProfileFollower):
         self._update_bits()
 
     def _new_setpoint(self, controlword: int) -> None:
-        increments = self.values[self._target]
+        increments = self.store.integer_at(self._target)
         if controlword & Controlword.RELATIVE:
             increments += self._target_increments
-        if not self.within_limits(increments):
+        accepted = self.host.accepted_target(increments)
+        if accepted is None:
             return
-        target_rad = self.drive.units.increments_to_rad(increments)
+        increments = accepted
+        target_rad = self.host.units.increments_to_rad(increments)
         self._target_increments, self._acknowledged = increments, True
         profile = self._profile
         busy = profile is not None and not profile.done
@@ -319,7 +345,7 @@ class ProfilePosition(ProfileFollower):
         if self._pending_rad is not None and (profile is None or profile.done):
             self._target_rad, self._pending_rad = self._pending_rad, None
             self._move_to(self._target_rad)
-        self.check_following_error(self._demand_rad - self.drive.position_rad())
+        self.check_following_error(self._demand_rad - self._position_rad())
         self._update_bits()
 
     def _update_bits(self) -> None:
@@ -327,7 +353,7 @@ class ProfilePosition(ProfileFollower):
         idle = (profile is None or profile.done) and self._pending_rad is None
         window = self.read(self._window) if self._window is not None else _WINDOW_DISABLED
         aim = self._demand_rad if self._halted else self._target_rad
-        settled = window == _WINDOW_DISABLED or abs(aim - self.drive.position_rad()) \
-            <= self.drive.units.increments_to_rad(window)
+        settled = window == _WINDOW_DISABLED or abs(aim - self._position_rad()) \
+            <= self.host.units.increments_to_rad(window)
         self.status_bits = ((Statusword.TARGET_REACHED if idle and settled else 0)
                             | (Statusword.SETPOINT_ACKNOWLEDGE if self._acknowledged else 0))
