@@ -40,6 +40,13 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
+class NodeSection(StrictModel):
+    """What every [nodes.NAME] has, whatever its kind (bench.node_kinds has the kinds)."""
+
+    kind: str
+    node_id: int = Field(ge=1, le=127)
+
+
 class BenchSection(StrictModel):
     """[bench]: which bench and how its bus and cycle run."""
 
@@ -83,7 +90,7 @@ class RunConfig:
     """A validated run configuration."""
 
     bench: BenchSection
-    nodes: Mapping[str, BaseModel]
+    nodes: Mapping[str, NodeSection]
     plant: BaseModel
     procedure: BaseModel
     sim: SimSection
@@ -197,7 +204,7 @@ def validate_section(model: type[Model], data: object, prefix: str) -> Model:
 
 def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
              procedure_model: type[BaseModel],
-             node_models: Mapping[str, type[BaseModel]]) -> RunConfig:
+             node_models: Mapping[str, type[NodeSection]]) -> RunConfig:
     """Validate a merged document into a RunConfig."""
     for key in document:
         if key not in SECTIONS:
@@ -215,7 +222,7 @@ def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
 
 def _check_faults_name_nodes(config: RunConfig) -> None:
     """Every injected fault names a node of the bench."""
-    ids = {getattr(node, "node_id", None): name for name, node in config.nodes.items()}
+    ids = {node.node_id: name for name, node in config.nodes.items()}
     for i, fault in enumerate(config.sim.faults):
         if fault.node_id not in ids:
             known = ", ".join(f"{nid} ({name})" for nid, name in sorted(ids.items()))
@@ -223,15 +230,15 @@ def _check_faults_name_nodes(config: RunConfig) -> None:
                               f"bench has this node-ID (nodes: {known})")
 
 
-def validate_nodes(nodes: object, node_models: Mapping[str, type[BaseModel]]
-                   ) -> dict[str, BaseModel]:
+def validate_nodes(nodes: object, node_models: Mapping[str, type[NodeSection]]
+                   ) -> dict[str, NodeSection]:
     """Every [nodes.NAME] table validated by the model of its kind."""
     if not isinstance(nodes, Mapping):
         raise ConfigError(f"'nodes' = {nodes!r}: must be a table of [nodes.NAME] tables")
     validated = {name: _validate_node(name, node, node_models) for name, node in nodes.items()}
-    seen: dict[object, str] = {}
+    seen: dict[int, str] = {}
     for name, node in validated.items():
-        node_id = getattr(node, "node_id", None)
+        node_id = node.node_id
         if node_id in seen:
             raise ConfigError(f"'nodes.{name}.node_id' = {node_id}: node '{seen[node_id]}' "
                               "has the same node-ID")
@@ -239,8 +246,8 @@ def validate_nodes(nodes: object, node_models: Mapping[str, type[BaseModel]]
     return validated
 
 
-def _validate_node(name: str, node: object, node_models: Mapping[str, type[BaseModel]]
-                   ) -> BaseModel:
+def _validate_node(name: str, node: object, node_models: Mapping[str, type[NodeSection]]
+                   ) -> NodeSection:
     """[nodes.NAME] validated by the model its `kind` names."""
     prefix = f"nodes.{name}"
     if not isinstance(node, Mapping):

@@ -1,11 +1,12 @@
-"""Node kinds: the [nodes.NAME] model of each kind and how its driver is built.
+"""Node kinds, the one registry: for each kind its [nodes.NAME] model, its driver and its
+simulated device.
 
 A bench's config lists its nodes by name ([nodes.motor1] kind = "epos4", node_id = 1, ...).
-Each kind (the names of drivers.registry) maps to a config model (units and limits, SI with
-the unit in the name), to a function that builds the master-side driver, and to the data
-lengths of the frames it puts on the bus every cycle. Drives (CiA 402 with cyclic set-points)
-are handed to procedures as `ctx.drives` as well as `ctx.nodes`. The same models also carry
-what a simulated bench needs to emulate the node (e.g. an encoder's plant `sensor`).
+Each kind maps to a config model (units and limits, SI with the unit in the name), to a
+function that builds the master-side driver, to one that builds the virtual device of a
+simulated bench, to the data lengths of the frames it puts on the bus every cycle and to the
+roles it can fill for a procedure. Drives (CiA 402 with cyclic set-points) are handed to
+procedures as `ctx.drives` as well as `ctx.nodes`.
 """
 
 from __future__ import annotations
@@ -16,15 +17,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Self, TextIO
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import Field, model_validator
 
-from bench.config import RunConfig, StrictModel
+from bench.config import ConfigError, NodeSection, RunConfig
 from drivers.canopen_node import NodeConfig
 from drivers.encoder import Encoder
 from drivers.epos import DriveConfig, DriveLimits, EposDrive
 from drivers.force_sensor import ForceSensor
 from drivers.network import MasterNetwork
 from drivers.slider import SliderAxis, SliderLimits
+from procedures.base import NodeRole
 from protocols.busload import check_schedule, cycle_load
 from protocols.od import (
     ENCODER_EDS_PATH,
@@ -35,12 +37,15 @@ from protocols.od import (
     load_od,
 )
 from protocols.units import DriveUnits
+from sim.epos.drive import VirtualEpos4
+from sim.plant import Plant
+from sim.sensors import EncoderNode, ForceSensorNode
+from sim.virtual_device import VirtualDevice
 
 
-class NodeBase(StrictModel):
+class NodeBase(NodeSection):
     """What every node has: its id, its EDS/DCF and its communication timing (s)."""
 
-    node_id: int = Field(ge=1, le=127)
     od_file: str | None = None
     """EDS or DCF of the device; None: the one shipped for the kind."""
     heartbeat_period_s: float = Field(0.1, ge=0, le=60)
@@ -187,6 +192,54 @@ def _force_sensor(network: MasterNetwork, node: ForceSensorNodeConfig, cycle_per
     return ForceSensor(network, node.node_id, od, NodeConfig(**node.communication(cycle_period_s)))
 
 
+@dataclass(frozen=True)
+class SimulatedHardware:
+    """What a simulated bench's plant offers the virtual devices of its nodes."""
+
+    bench: str
+    plant: Plant
+    default_sensors: Mapping[str, str]
+    """Node kind -> the plant sensor its virtual device reads unless the node names one."""
+
+    def axis(self, name: str) -> int:
+        """The plant axis a drive node `name` drives (the axis of the same name)."""
+        if name not in self.plant.axes:
+            raise ConfigError(f"'nodes.{name}': the {self.bench} plant has no axis '{name}' "
+                              f"for this drive (axes: {', '.join(self.plant.axes)})")
+        return self.plant.axes.index(name)
+
+    def sensor(self, name: str, kind: str, configured: str | None) -> str:
+        """The plant sensor sensor node `name` reads: its own `sensor`, else the default."""
+        sensor = configured or self.default_sensors.get(kind)
+        if sensor is None or sensor not in self.plant.sensor_names:
+            raise ConfigError(f"'nodes.{name}.sensor' = {sensor!r}: the {self.bench} plant has "
+                              f"no such sensor (sensors: {', '.join(self.plant.sensor_names)})")
+        return sensor
+
+
+def _epos_device(name: str, node: EposNodeConfig | SliderNodeConfig,
+                 hardware: SimulatedHardware) -> VirtualDevice:
+    axis = hardware.axis(name)
+    return VirtualEpos4(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
+                        increments_per_rev=node.increments_per_rev,
+                        rated_torque_uNm=node.rated_torque_micro_nm,
+                        nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis))
+
+
+def _encoder_device(name: str, node: EncoderNodeConfig, hardware: SimulatedHardware
+                    ) -> VirtualDevice:
+    return EncoderNode(node.node_id, hardware.sensor(name, node.kind, node.sensor),
+                       od_path=node.od_file or ENCODER_EDS_PATH,
+                       counts_per_rev=node.counts_per_rev, gear_ratio=node.gear_ratio,
+                       signed=node.signed)
+
+
+def _force_sensor_device(name: str, node: ForceSensorNodeConfig, hardware: SimulatedHardware
+                         ) -> VirtualDevice:
+    return ForceSensorNode(node.node_id, hardware.sensor(name, node.kind, node.sensor),
+                           od_path=node.od_file or FORCE_SENSOR_EDS_PATH, integer=node.integer)
+
+
 def _drive_frames(drive: EposDrive) -> list[int]:
     """Every TPDO and the largest RPDO: a drive sends one RPDO per cycle, by mode."""
     return [*(layout.size for layout in drive.tpdos), max(layout.size for layout in drive.rpdos)]
@@ -199,24 +252,38 @@ def _sensor_frames(sensor: Encoder | ForceSensor) -> list[int]:
 
 @dataclass(frozen=True)
 class NodeKind:
-    """A node kind: config model, driver factory, per-cycle frames, and whether it drives."""
+    """A node kind: its [nodes.NAME] model, the master's driver and the simulated device of
+    the kind, the frames its driver exchanges every cycle, and the roles it can fill in a
+    procedure (procedures.base.NodeRole)."""
 
-    model: type[BaseModel]
+    model: type[NodeBase]
     driver: Callable[[MasterNetwork, Any, float], Any]
     """(network, node config, cycle period in s) -> driver, sending nothing yet."""
+    device: Callable[[str, Any, SimulatedHardware], VirtualDevice]
+    """(node name, node config, the simulated bench's plant) -> virtual device."""
     cycle_frames: Callable[[Any], list[int]]
     """Data lengths (bytes) of the frames the node's driver exchanges every cycle."""
-    is_drive: bool
+    roles: frozenset[NodeRole]
+
+    @property
+    def is_drive(self) -> bool:
+        """A CiA 402 drive with cyclic set-points (handed to procedures as `ctx.drives`)."""
+        return NodeRole.DRIVE in self.roles
 
 
 NODE_KINDS: dict[str, NodeKind] = {
-    "epos4": NodeKind(EposNodeConfig, _epos, _drive_frames, is_drive=True),
-    "slider": NodeKind(SliderNodeConfig, _slider, _drive_frames, is_drive=True),
-    "encoder": NodeKind(EncoderNodeConfig, _encoder, _sensor_frames, is_drive=False),
-    "force_sensor": NodeKind(ForceSensorNodeConfig, _force_sensor, _sensor_frames,
-                             is_drive=False),
+    "epos4": NodeKind(EposNodeConfig, _epos, _epos_device, _drive_frames,
+                      frozenset({NodeRole.DRIVE})),
+    "slider": NodeKind(SliderNodeConfig, _slider, _epos_device, _drive_frames,
+                       frozenset({NodeRole.DRIVE, NodeRole.SLIDER})),
+    "encoder": NodeKind(EncoderNodeConfig, _encoder, _encoder_device, _sensor_frames,
+                        frozenset({NodeRole.ENCODER})),
+    "force_sensor": NodeKind(ForceSensorNodeConfig, _force_sensor, _force_sensor_device,
+                             _sensor_frames, frozenset({NodeRole.FORCE_SENSOR})),
 }
-NODE_MODELS: dict[str, type[BaseModel]] = {kind: k.model for kind, k in NODE_KINDS.items()}
+"""Every node kind by the name [nodes.NAME] kind gives. A new kind is one entry here, its
+driver (drivers/) and its simulated device (sim/): see docs/architecture.md."""
+NODE_MODELS: dict[str, type[NodeBase]] = {kind: k.model for kind, k in NODE_KINDS.items()}
 
 
 @dataclass(frozen=True)
@@ -252,3 +319,23 @@ def build_nodes(network: MasterNetwork, config: RunConfig) -> Nodes:
     frames = [0, *(dlc for name, d in drivers.items() for dlc in kinds[name].cycle_frames(d))]
     return Nodes(drivers, {name: d for name, d in drivers.items() if kinds[name].is_drive},
                  tuple(frames))
+
+
+def check_required_nodes(procedure: str, required: Mapping[str, NodeRole], config: RunConfig,
+                         *, bench: str, served: Mapping[str, NodeRole]) -> None:
+    """Refuse, before a run, a bench without a node `procedure` needs in the role it needs.
+
+    served: roles of the non-CAN sources the bench's in-process simulation serves (empty
+    when the run talks to a real or external bus).
+    """
+    for name, role in required.items():
+        node = config.nodes.get(name)
+        if node is not None:
+            if role not in NODE_KINDS[node.kind].roles:
+                kinds = ", ".join(kind for kind, k in NODE_KINDS.items() if role in k.roles)
+                raise ConfigError(f"'nodes.{name}.kind' = {node.kind!r}: {procedure} needs "
+                                  f"node '{name}' as a {role} (kind {kinds})")
+        elif served.get(name) is not role:
+            have = ", ".join(f"{n} ({node.kind})" for n, node in config.nodes.items())
+            raise ConfigError(f"{procedure} needs node '{name}' ({role}), which bench "
+                              f"'{bench}' does not have (it has {have or 'no nodes'})")

@@ -23,7 +23,7 @@ from typing import Any, TextIO
 import can
 
 from bench import index
-from bench.benches.registry import BenchDefinition, SimulatedBench, get_bench
+from bench.benches.registry import BenchDefinition, Simulation, get_bench
 from bench.busspec import open_bus, parse_bus_spec
 from bench.clock import Clock, LockstepClock, RealtimeClock
 from bench.config import (
@@ -37,7 +37,7 @@ from bench.config import (
     validate_nodes,
 )
 from bench.context import BenchContext
-from bench.node_kinds import NODE_MODELS, build_nodes
+from bench.node_kinds import NODE_MODELS, build_nodes, check_required_nodes
 from bench.operator import SimulatedOperator, TerminalOperator
 from bench.progress import ProgressBar
 from bench.report import write_report
@@ -92,6 +92,30 @@ def simulated_hardware(definition: BenchDefinition, config: RunConfig) -> RunCon
     return replace(config, nodes={**config.nodes, **validate_nodes(shipped, NODE_MODELS)})
 
 
+@dataclass(frozen=True)
+class InProcessSimulation:
+    """A bench simulated in this process on its own python-can virtual channel."""
+
+    channel: str
+    """Bus spec of the channel the master joins."""
+    bus: can.BusABC
+    simulation: Simulation
+
+
+def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
+             ) -> InProcessSimulation:
+    """Build the bench's simulation on a fresh virtual channel; a config the simulated
+    hardware cannot serve raises ConfigError before any run folder exists."""
+    channel = f"virtual:stiffbench-{uuid.uuid4().hex[:12]}"
+    bus = open_bus(channel, config.bench.bitrate)
+    try:
+        simulation = definition.build_sim(bus, simulated_hardware(definition, config), realtime)
+    except BaseException:
+        bus.shutdown()
+        raise
+    return InProcessSimulation(channel, bus, simulation)
+
+
 @contextmanager
 def interrupts_raise() -> Iterator[None]:
     """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block."""
@@ -140,8 +164,17 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
     bus_spec = request.bus if request.bus is not None else config.bench.bus
     if bus_spec is not None:
         parse_bus_spec(bus_spec)
+    check_required_nodes(entry.name, procedure_cls.required_nodes(config.procedure), config,
+                         bench=definition.name,
+                         served=definition.served_roles if bus_spec is None else {})
+    simulation = None if bus_spec is not None else simulate(definition, config, request.realtime)
     started = datetime.now(UTC)
-    folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
+    try:
+        folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
+    except BaseException:
+        if simulation is not None:
+            simulation.bus.shutdown()
+        raise
     folder.config.write_text(config.to_toml(), encoding="utf-8")
     record = RunRecord(run_id=folder.run_id, procedure=entry.name,
                        bench=definition.name, started_utc=started.isoformat(),
@@ -150,7 +183,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
                        clock="realtime" if request.realtime else "lockstep")
     procedure = procedure_cls()
     with run_log(folder.log), interrupts_raise():
-        _Run(procedure, definition, config, folder, record).execute(
+        _Run(procedure, config, folder, record, simulation).execute(
             bus_spec, request.realtime, stdin, stderr)
     folder.results.write_text(record.to_json(), encoding="utf-8")
     write_report(folder.report, record, procedure)
@@ -162,19 +195,19 @@ class _Run:
     """One run between its folder's creation and its results: everything it opens is closed
     and every way out (limits, faults, Ctrl-C, bugs) ends in the run record."""
 
-    def __init__(self, procedure: Procedure, definition: BenchDefinition, config: RunConfig,
-                 folder: RunFolder, record: RunRecord) -> None:
+    def __init__(self, procedure: Procedure, config: RunConfig, folder: RunFolder,
+                 record: RunRecord, simulation: InProcessSimulation | None) -> None:
         self.procedure = procedure
-        self.definition = definition
         self.config = config
         self.record = record
         self.folder = folder
+        self.simulation = simulation
+        self.sim = None if simulation is None else simulation.simulation.bench
+        self.clock: Clock | None = None
+        self.buses: list[can.BusABC] = [] if simulation is None else [simulation.bus]
         self.trace = TraceWriter(folder.trace)
         self.recorder = SignalRecorder(folder.signals, folder.recording, folder.run_id,
                                        on_flush=self.trace.flush)
-        self.sim: SimulatedBench | None = None
-        self.clock: Clock | None = None
-        self.buses: list[can.BusABC] = []
 
     def execute(self, bus_spec: str | None, realtime: bool, stdin: TextIO, stderr: TextIO
                 ) -> None:
@@ -197,10 +230,9 @@ class _Run:
              ) -> None:
         """Open the bus, bring up the nodes, run the procedure and its teardown."""
         config, bench = self.config, self.config.bench
-        if bus_spec is None:  # the simulated bench in this process, pumped by the master
-            bus_spec = f"virtual:stiffbench-{uuid.uuid4().hex[:12]}"
-            hardware = simulated_hardware(self.definition, config)
-            self.sim = self.definition.build_sim(self._open_bus(bus_spec), hardware, realtime)
+        if self.simulation is not None:  # the simulated bench in this process, pumped by us
+            bus_spec = self.simulation.channel
+        assert bus_spec is not None
         network = MasterNetwork(self._open_bus(bus_spec), on_frame=self.trace.on_frame,
                                 idle=None if self.sim is None else self.sim.poll)
         nodes = build_nodes(network, config)
@@ -211,8 +243,7 @@ class _Run:
         operator = (TerminalOperator(stdin, stderr) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
         progress_bar = ProgressBar(stderr, self.record.procedure)
-        sources = self.definition.sim_sources
-        served = {} if self.sim is None or sources is None else sources(self.sim)
+        served = {} if self.simulation is None else self.simulation.simulation.served
         ctx = BenchContext(procedure=self.procedure, params=config.procedure,
                            nodes={**served, **nodes.drivers}, drives=nodes.drives,
                            clock=self.clock,
@@ -263,11 +294,12 @@ def serve_sim(bench: str, *, config_file: Path | None, sets: tuple[str, ...], bu
     previous = {signum: signal.signal(signum, lambda *_: stop.set())
                 for signum in (signal.SIGINT, signal.SIGTERM)}
     try:
-        sim = definition.build_sim(sim_bus, simulated_hardware(definition, config), realtime)
+        simulation = definition.build_sim(sim_bus, simulated_hardware(definition, config),
+                                          realtime)
         clock = "real time" if realtime else "lock-step"
         print(f"bench sim {definition.name}: serving on {bus} ({clock}); Ctrl-C to stop",
               file=ready, flush=True)
-        sim.serve(stop)
+        simulation.bench.serve(stop)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -8,6 +8,7 @@ It never sees a plant: the runtime adds a simulated plant's truth to the results
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -23,6 +24,16 @@ from protocols.errors import RunAbortedError
 class ProcedureAbortError(RunAbortedError):
     """A procedure cannot go on safely (a node it needs is missing, a cable went slack, the
     tracker lost the marker): the run ends ABORTED with this one-line reason."""
+
+
+class NodeRole(enum.StrEnum):
+    """What a procedure needs a node for; each node kind of a bench fills some roles."""
+
+    DRIVE = "drive"
+    SLIDER = "slider axis"
+    ENCODER = "encoder"
+    FORCE_SENSOR = "force sensor"
+    TRACKER = "motion-capture tracker"
 
 
 class ProcedureParameters(BaseModel):
@@ -102,6 +113,12 @@ class Procedure:
 
     parameters: ClassVar[type[ProcedureParameters]] = ProcedureParameters
     measurements: ClassVar[tuple[Measurement, ...]] = ()
+
+    @classmethod
+    def required_nodes(cls, params: Any) -> Mapping[str, NodeRole]:
+        """The nodes the procedure needs with `params`, by node name; the runtime refuses a
+        bench without them before a run starts (none by default)."""
+        return {}
 
     @classmethod
     def measurement(cls, name: str) -> Measurement:

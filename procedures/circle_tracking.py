@@ -17,6 +17,7 @@ removed, as the paper judges the runs: the constant offset comes from the model'
 from __future__ import annotations
 
 import csv
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +33,10 @@ from models.planning.trajectory import (
     plan_soft,
     plan_velocity_limited,
 )
-from procedures.base import Measurement, Procedure, ProcedureAbortError, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, ProcedureAbortError, RunContext
 from procedures.cable import figures
 from procedures.cable.parameters import CablePlanningParameters
-from procedures.cable.rig import SLIDER_NODES, CableRig, FollowRecord
+from procedures.cable.rig import SLIDER_NODES, CableRig, FollowRecord, cable_nodes
 from procedures.cable.tracking import TrackingErrors, tracking_errors
 from procedures.reporting import ReportSection, ReportTable
 
@@ -91,6 +92,11 @@ class CircleTracking(Procedure):
         Measurement("stiff_plan_min_stiffness_gain", "", low=1.0,
                     description="smallest lambda_min of the stiff plan over the soft plan's"),
     )
+
+    @classmethod
+    def required_nodes(cls, params: object) -> Mapping[str, NodeRole]:
+        """The sliders and the tracker."""
+        return cable_nodes(force_sensor=False, tracker=True)
 
     def __init__(self) -> None:
         self.robot = CableRobotParams()

@@ -15,6 +15,7 @@ circle-tracking take as `calibration_file`.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Self
 
@@ -22,10 +23,10 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from models.cable_robot import CableRobotParams, cable_lengths, l1_for_extensions
-from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, ProcedureParameters, RunContext
 from procedures.cable import figures
 from procedures.cable.calibration import FILENAME, CalibratedSprings
-from procedures.cable.rig import CableRig, RigSettings
+from procedures.cable.rig import CableRig, RigSettings, cable_nodes
 from procedures.cable.spring_fit import SpringFit, fit_spring
 from procedures.reporting import ReportSection, ReportTable
 
@@ -84,6 +85,11 @@ class SpringCalibration(Procedure):
         Measurement("spring_rate_rel_ci95_max", "", high=0.02,
                     description="widest 95 % half-interval of a rate, relative to the rate"),
     )
+
+    @classmethod
+    def required_nodes(cls, params: SpringCalibrationParameters) -> Mapping[str, NodeRole]:
+        """The sliders, the force sensor, and the tracker unless the clamp position is given."""
+        return cable_nodes(force_sensor=True, tracker=params.clamp_position_mm is None)
 
     def __init__(self) -> None:
         self.steps: list[CalibrationStep] = []

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +33,7 @@ from models.planning.config_optimiser import (
     optimise_configuration,
 )
 from models.planning.objectives import Direction, Isotropy, MaxStiffness, Objective
-from procedures.base import Measurement, Procedure, ProcedureAbortError, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, ProcedureAbortError, RunContext
 from procedures.cable import figures
 from procedures.cable.parameters import CablePlanningParameters
 from procedures.cable.perturbation import (
@@ -41,7 +42,7 @@ from procedures.cable.perturbation import (
     force_magnitudes,
     perturbation_directions,
 )
-from procedures.cable.rig import CableRig
+from procedures.cable.rig import CableRig, cable_nodes
 from procedures.reporting import ReportSection, ReportTable
 
 log = logging.getLogger(__name__)
@@ -125,6 +126,11 @@ class StiffnessModulation(Procedure):
                     description="worst |K_measured - K_predicted|_F / |K_predicted|_F over "
                                 "the configurations perturbed in every direction"),
     )
+
+    @classmethod
+    def required_nodes(cls, params: object) -> Mapping[str, NodeRole]:
+        """The sliders and the tracker."""
+        return cable_nodes(force_sensor=False, tracker=True)
 
     def __init__(self) -> None:
         self.robot = CableRobotParams()

@@ -10,12 +10,14 @@ limit.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Self
 
 from pydantic import model_validator
 
-from procedures.base import Measurement, Procedure, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, RunContext
 from procedures.reporting import ReportSection
+from procedures.vsa.actuator import VSA_NODES
 from procedures.vsa.report_settling import settling_sections
 from procedures.vsa.settling import (
     SettlingResult,
@@ -68,6 +70,11 @@ class StiffnessSettling(Procedure):
                     description="stiffness at zero load, preset 0 (probe fit)"),
         *SETTLING_MEASUREMENTS,
     )
+
+    @classmethod
+    def required_nodes(cls, params: object) -> Mapping[str, NodeRole]:
+        """Both motors, the link encoder and the clamp torque sensor."""
+        return VSA_NODES
 
     def __init__(self) -> None:
         self.result: SettlingResult | None = None

@@ -8,12 +8,14 @@ Repeatability limits are the paper's (Sec. V-B: max below 1 %, mean 0.05 %).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Self
 
 from pydantic import model_validator
 
-from procedures.base import Measurement, Procedure, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, RunContext
 from procedures.reporting import ReportSection
+from procedures.vsa.actuator import VSA_NODES
 from procedures.vsa.deformation import DeformationResult, SweepSchedule, analyse, run_schedule
 from procedures.vsa.report_deformation import deformation_sections
 from procedures.vsa.setup import ActuatorParameters, start_actuator
@@ -62,6 +64,11 @@ class TorqueDeformation(Procedure):
 
     parameters = TorqueDeformationParameters
     measurements = DEFORMATION_MEASUREMENTS
+
+    @classmethod
+    def required_nodes(cls, params: object) -> Mapping[str, NodeRole]:
+        """Both motors, the link encoder and the clamp torque sensor."""
+        return VSA_NODES
 
     def __init__(self) -> None:
         self.result: DeformationResult | None = None

@@ -10,14 +10,16 @@ procedures.vsa.deformation, .settling and .limits; [procedure.torque_deformation
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Self
 
 from pydantic import Field, model_validator
 
-from procedures.base import Measurement, Procedure, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, RunContext
 from procedures.reporting import ReportSection
 from procedures.stiffness_settling import SETTLING_MEASUREMENTS, measure_settling
 from procedures.torque_deformation import DEFORMATION_MEASUREMENTS, measure_deformation
+from procedures.vsa.actuator import VSA_NODES
 from procedures.vsa.deformation import DeformationResult, SweepSchedule, analyse, run_schedule
 from procedures.vsa.limits import (
     ClampResult,
@@ -59,6 +61,11 @@ class VsaDatasheet(Procedure):
 
     parameters = VsaDatasheetParameters
     measurements = (*LIMIT_MEASUREMENTS, *DEFORMATION_MEASUREMENTS, *SETTLING_MEASUREMENTS)
+
+    @classmethod
+    def required_nodes(cls, params: object) -> Mapping[str, NodeRole]:
+        """Both motors, the link encoder and the clamp torque sensor."""
+        return VSA_NODES
 
     def __init__(self) -> None:
         self.deformation: DeformationResult | None = None

@@ -26,8 +26,22 @@ class PlantLimitError(RunAbortedError):
 class Plant(Protocol):
     """Physics behind the virtual devices. SI units. Axis i is the motor shaft a drive drives."""
 
-    axes: tuple[str, ...]
     time_s: float
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """The names of the motor shafts, in axis order."""
+        ...
+
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """The sensors `read_sensor` offers."""
+        ...
+
+    def axis_inertia_kg_m2(self, axis: int) -> float:
+        """Inertia a drive on `axis` sees at the motor shaft (kg m^2), for its servo tuning, as
+        an integrator commissions a real drive on its motor."""
+        ...
 
     def axis_position_rad(self, axis: int) -> float:
         """Motor-shaft angle of `axis` (rad)."""

@@ -2,7 +2,8 @@
 
 Like python-can's backends, a bench is registered by name with the import path of its
 definition, so the CLI imports only the bench a run uses. A bench NAME also ships its default
-config as bench/benches/configs/NAME.toml ([bench], [nodes.*], [plant]); see docs/architecture.md.
+config as bench/benches/configs/NAME.toml ([bench], [nodes.*], [plant]); see
+docs/architecture.md.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import importlib
 import threading
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Protocol
@@ -19,6 +20,7 @@ import can
 from pydantic import BaseModel
 
 from bench.config import ConfigError, RunConfig
+from procedures.base import NodeRole
 from sim.plant import Plant
 
 BENCHES: dict[str, str] = {
@@ -43,23 +45,31 @@ class SimulatedBench(Protocol):
         ...
 
 
-SimFactory = Callable[[can.BusABC, RunConfig, bool], SimulatedBench]
-"""Builds a bench's virtual devices and plant on a bus: (bus, config, realtime) -> bench."""
-SimSources = Callable[[SimulatedBench], Mapping[str, object]]
-"""Non-CAN sources an in-process simulated bench serves from its plant, by node name (e.g. a
-motion-capture tracker); the runtime adds them to the procedure's nodes."""
+@dataclass(frozen=True)
+class Simulation:
+    """A bench simulated for a run: its virtual devices and plant, and the non-CAN sources
+    it serves to an in-process run by node name (e.g. a motion-capture tracker)."""
+
+    bench: SimulatedBench
+    served: Mapping[str, object] = field(default_factory=dict)
+
+
+SimFactory = Callable[[can.BusABC, RunConfig, bool], Simulation]
+"""Builds a bench's virtual devices and plant on a bus: (bus, config, realtime) -> bench.
+Raises ConfigError when the config asks for what the simulated hardware does not have."""
 
 
 @dataclass(frozen=True)
 class BenchDefinition:
     """A bench: name, one-line description, [plant] model, the simulation factory and the
-    non-CAN sources of its simulation (none by default)."""
+    roles of the non-CAN sources its in-process simulation serves (none by default)."""
 
     name: str
     description: str
     plant_model: type[BaseModel]
     build_sim: SimFactory
-    sim_sources: SimSources | None = None
+    served_roles: Mapping[str, NodeRole] = field(default_factory=dict)
+    """Node name -> role of what `Simulation.served` holds (checked before a run)."""
 
     @property
     def default_config(self) -> Path:
@@ -73,4 +83,5 @@ def get_bench(name: str) -> BenchDefinition:
     if target is None:
         raise ConfigError(f"'bench.name' = {name!r}: unknown bench (one of {', '.join(BENCHES)})")
     module, _, attribute = target.partition(":")
-    return getattr(importlib.import_module(module), attribute)
+    definition: BenchDefinition = getattr(importlib.import_module(module), attribute)
+    return definition

@@ -1,15 +1,23 @@
-"""The `single-drive` bench: EPOS4 drives (node 1 as shipped) on free motors with friction."""
+"""The `single-drive` bench: EPOS4 drives (node 1 as shipped) on free motors with friction.
+
+One free motor per drive node, named after the node; an encoder node reads the first
+motor's angle and a force-sensor node "force_n" unless their config names a sensor.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import fields
+from typing import Self
 
-from pydantic import Field
+import can
+from pydantic import Field, model_validator
 
-from bench.benches.devices import build_single_drive
-from bench.benches.registry import BenchDefinition
-from bench.config import StrictModel
-from sim.plants.free_motor import FreeMotorParams
+from bench.benches.registry import BenchDefinition, Simulation
+from bench.benches.simulation import simulated_bench
+from bench.config import ConfigError, RunConfig, StrictModel
+from bench.node_kinds import NODE_KINDS
+from sim.plants.free_motor import FreeMotorParams, FreeMotorPlant
 
 _DEFAULTS = FreeMotorParams()
 
@@ -23,6 +31,32 @@ class SingleDrivePlant(StrictModel):
     stop_low_rad: float = Field(-math.inf, allow_inf_nan=True)
     """Hard stops of the shaft (rad); -inf/inf for none."""
     stop_high_rad: float = Field(math.inf, allow_inf_nan=True)
+
+    @model_validator(mode="after")
+    def _stops_ordered(self) -> Self:
+        if not self.stop_low_rad < self.stop_high_rad:
+            raise ValueError(f"stop_low_rad {self.stop_low_rad} must be below stop_high_rad "
+                             f"{self.stop_high_rad}")
+        return self
+
+
+def free_motor_params(plant: SingleDrivePlant) -> FreeMotorParams:
+    """FreeMotorParams from the [plant] section (every field of it)."""
+    return FreeMotorParams(**{f.name: getattr(plant, f.name) for f in fields(FreeMotorParams)})
+
+
+def build_single_drive(bus: can.BusABC, config: RunConfig, realtime: bool = False
+                       ) -> Simulation:
+    """One free motor per drive node ([plant] is the same for every motor), behind `bus`."""
+    axes = [name for name, node in config.nodes.items() if NODE_KINDS[node.kind].is_drive]
+    if not axes:
+        raise ConfigError("the single-drive bench needs at least one drive node in [nodes]")
+    assert isinstance(config.plant, SingleDrivePlant)
+    params = free_motor_params(config.plant)
+    plant = FreeMotorPlant([params] * len(axes), axes)
+    sensors = {"encoder": f"{axes[0]}_angle_rad", "force_sensor": "force_n"}
+    return Simulation(simulated_bench(bus, config, plant, bench="single-drive",
+                                      default_sensors=sensors, realtime=realtime))
 
 
 BENCH = BenchDefinition(

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from drivers.slider import SliderAxis
 from drivers.tracker import Tracker
 from models.cable_robot import CableRobotParams
-from procedures.base import ProcedureAbortError, RunContext
+from procedures.base import NodeRole, ProcedureAbortError, RunContext
 from procedures.cable.guard import ExtensionGuard
 from procedures.cable.monitor import CableMonitor
 from protocols.cia402 import Mode
@@ -30,6 +30,17 @@ SLIDER_NODES = ("slider11", "slider21", "slider31", "slider12", "slider22", "sli
 """Node names of the sliders in planner order: l1 of sides 1-3, then l2 of sides 1-3."""
 FORCE_SENSOR_NODE = "force_sensor"
 TRACKER_NODE = "tracker"
+
+
+def cable_nodes(*, force_sensor: bool, tracker: bool) -> dict[str, NodeRole]:
+    """The nodes a cable-robot procedure needs: the six sliders, and the in-line force sensor
+    and the motion-capture tracker where it uses them."""
+    nodes = dict.fromkeys(SLIDER_NODES, NodeRole.SLIDER)
+    if force_sensor:
+        nodes[FORCE_SENSOR_NODE] = NodeRole.FORCE_SENSOR
+    if tracker:
+        nodes[TRACKER_NODE] = NodeRole.TRACKER
+    return nodes
 SPEED_RESERVE = 0.95
 """Moves stay below this fraction of the slider speed limit, so rounding never trips it."""
 

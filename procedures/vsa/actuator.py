@@ -14,17 +14,20 @@ Every cycle records the signals below (SI); `phase` numbers the step a procedure
 from __future__ import annotations
 
 import enum
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 
 from drivers.errors import SafetyLimitError
 from models import vsa
-from procedures.base import RunContext
+from procedures.base import NodeRole, RunContext
 from procedures.vsa.paths import Plan, link_plan, preset_plan
 from procedures.vsa.position_loop import PositionPid, design_pid
 from protocols.cia402 import Mode
 
 MOTOR1, MOTOR2, OUTPUT, CLAMP = "motor1", "motor2", "output", "clamp_torque"
+VSA_NODES: Mapping[str, NodeRole] = {MOTOR1: NodeRole.DRIVE, MOTOR2: NodeRole.DRIVE,
+                                     OUTPUT: NodeRole.ENCODER, CLAMP: NodeRole.FORCE_SENSOR}
+"""The nodes every VSA-HD procedure works with: both motors, the link encoder, the clamp."""
 TRACE_COLUMNS = ("time_s", "th1_rad", "th2_rad", "link_rad", "clamp_torque_nm",
                  "motor1_torque_nm", "motor2_torque_nm")
 """Columns of a `capture()` trace (s, rad, rad, rad, N m, N m, N m; torques commanded)."""

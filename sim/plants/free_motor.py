@@ -94,6 +94,15 @@ class FreeMotorPlant:
         self._position_rad[axis] = position_rad
         self._velocity_rad_s[axis] = velocity_rad_s
 
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """Angle, velocity and torque of every axis: AXIS_angle_rad, ..."""
+        return tuple(self._sensors)
+
+    def axis_inertia_kg_m2(self, axis: int) -> float:
+        """The rotor inertia of `axis` (kg m^2)."""
+        return self.params[axis].inertia_kg_m2
+
     def read_sensor(self, name: str) -> float:
         """Value of sensor `name` (see the class docstring), SI."""
         try:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import bench.benches.cable_robot
+from bench.benches.registry import Simulation
 from bench.run_record import EXIT_CODES
 from bench.session import RunRequest, run_procedure
 from protocols.cia402 import State
@@ -86,9 +87,10 @@ def run_cable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[..., 
     built: list[SimBench] = []
     definition = bench.benches.cable_robot.BENCH
 
-    def build(*args: object) -> SimBench:
-        built.append(definition.build_sim(*args))
-        return built[-1]
+    def build(*args: object) -> Simulation:
+        simulation = definition.build_sim(*args)
+        built.append(simulation.bench)
+        return simulation
 
     monkeypatch.setattr(bench.benches.cable_robot, "BENCH", replace(definition, build_sim=build))
 

@@ -125,6 +125,15 @@ class CablePlant:
             listener()
         self._check_limits(tensions)
 
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """The sensors of the module docstring."""
+        return tuple(self._sensors)
+
+    def axis_inertia_kg_m2(self, axis: int) -> float:
+        """Motor, coupling and screw inertia at the motor shaft of slider `axis` (kg m^2)."""
+        return self._sliders[axis].shaft_inertia_kg_m2
+
     def read_sensor(self, name: str) -> float:
         """Value of sensor `name` (see the module docstring), SI."""
         try:

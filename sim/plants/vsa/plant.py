@@ -147,6 +147,16 @@ class VsaPlant:
             self._select_inverse()
         self._check_springs()
 
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """The sensors of the module docstring."""
+        return tuple(self._sensors)
+
+    def axis_inertia_kg_m2(self, axis: int) -> float:
+        """The rotor inertia of motor 1 or 2 (kg m^2), what its drive is tuned for."""
+        motor = self.params.motor1 if axis == 0 else self.params.motor2
+        return motor.rotor_inertia_kg_m2
+
     def read_sensor(self, name: str) -> float:
         """Value of sensor `name` (see the module docstring), SI."""
         try:

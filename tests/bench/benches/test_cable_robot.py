@@ -21,13 +21,20 @@ import procedures.registry
 from bench.benches.cable_robot import BENCH, build_cable_robot
 from bench.busspec import open_bus
 from bench.clock import LockstepClock
+from bench.config import ConfigError
 from bench.node_kinds import build_nodes
 from bench.session import RunRequest, load_config, run_procedure, simulated_hardware
 from drivers.errors import CanopenError
 from drivers.network import MasterNetwork
 from drivers.slider import SliderAxis
 from models.cable_robot import CableRobotParams, equilibrium
-from procedures.base import Procedure, ProcedureAbortError, ProcedureParameters, RunContext
+from procedures.base import (
+    NodeRole,
+    Procedure,
+    ProcedureAbortError,
+    ProcedureParameters,
+    RunContext,
+)
 from procedures.cable.guard import ExtensionGuard
 from procedures.cable.rig import SLIDER_NODES, CableRig, RigSettings
 from procedures.registry import ProcedureEntry
@@ -49,7 +56,7 @@ def run(procedure: str, tmp_path, *sets: str, bus: str | None = None):
 
 def test_shipped_config_has_six_sliders_the_force_sensor_and_a_true_robot_off_nominal() -> None:
     definition, config = load_config("cable-robot", None, (), None, ProcedureParameters)
-    assert definition is BENCH and definition.sim_sources is not None
+    assert definition is BENCH and definition.served_roles == {"tracker": NodeRole.TRACKER}
     sliders = {name: node for name, node in config.nodes.items() if node.kind == "slider"}
     assert [sliders[name].node_id for name in SLIDER_NODES] == [1, 3, 5, 2, 4, 6]
     assert all(node.travel_mm == TRAVEL_MM for node in sliders.values())
@@ -98,7 +105,7 @@ def served_bench() -> Iterator[str]:
     spec = f"virtual:cable-bench-{uuid.uuid4().hex[:8]}"
     definition, config = load_config("cable-robot", None, (), None, ProcedureParameters)
     bus = open_bus(spec, config.bench.bitrate)
-    sim = definition.build_sim(bus, simulated_hardware(definition, config), False)
+    sim = definition.build_sim(bus, simulated_hardware(definition, config), False).bench
     stop = threading.Event()
     thread = threading.Thread(target=sim.serve, args=(stop,), daemon=True)
     thread.start()
@@ -108,13 +115,14 @@ def served_bench() -> Iterator[str]:
     bus.shutdown()
 
 
-def test_over_an_external_bus_without_tracker_the_run_aborts_in_one_line(
+def test_over_an_external_bus_without_tracker_the_run_is_refused_in_one_line(
         tmp_path, served_bench: str) -> None:
-    record, folder = run("circle-tracking", tmp_path, "procedure.n_points=16", bus=served_bench)
-    assert record.outcome.value == "ABORTED"
-    assert record.reason.startswith("no motion-capture tracker: this procedure needs node "
-                                    "'tracker'") and "\n" not in record.reason
-    assert not record.simulated and (folder.path / "results.json").exists()
+    with pytest.raises(ConfigError) as refused:
+        run("circle-tracking", tmp_path, "procedure.n_points=16", bus=served_bench)
+    assert str(refused.value).startswith(
+        "circle-tracking needs node 'tracker' (motion-capture tracker), which bench "
+        "'cable-robot' does not have (it has slider11 (slider)")
+    assert not any(tmp_path.iterdir())
 
 
 def test_a_known_force_moves_the_end_effector_and_notes_the_true_stiffness() -> None:
@@ -177,14 +185,15 @@ def live_bench() -> LiveBench:
     definition, config = load_config("cable-robot", None, (), None, ProcedureParameters)
     spec = f"virtual:guard-{uuid.uuid4().hex[:8]}"
     sim_bus, master_bus = open_bus(spec, 1_000_000), open_bus(spec, 1_000_000)
-    sim = build_cable_robot(sim_bus, simulated_hardware(definition, config))
+    simulation = build_cable_robot(sim_bus, simulated_hardware(definition, config))
+    sim = simulation.bench
     sent: list[can.Message] = []
     network = MasterNetwork(master_bus, on_frame=lambda msg, tx: sent.append(msg) if tx else None,
                             idle=sim.poll)
     nodes = build_nodes(network, config)
     clock = LockstepClock(network, config.bench.cycle_period_s, tuple(nodes.drivers.values()))
     nodes.configure()
-    ctx = BusContext({**nodes.drivers, **BENCH.sim_sources(sim)}, clock)
+    ctx = BusContext({**nodes.drivers, **simulation.served}, clock)
     rig = CableRig(ctx, NOMINAL, RigSettings(), use_tracker=True)
     rig.enable()
     sliders = tuple(nodes.drivers[name] for name in SLIDER_NODES)
