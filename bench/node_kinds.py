@@ -1,7 +1,7 @@
 """Node kinds: the [nodes.NAME] model of each kind and how its driver is built.
 
 A bench's config lists its nodes by name ([nodes.motor1] kind = "epos4", node_id = 1, ...).
-Each kind (the names of drivers.registry) maps to a config model (units and limits, SI with
+Each kind maps to a config model (units and limits, SI with
 the unit in the name), to a function that builds the master-side driver, and to the data
 lengths of the frames it puts on the bus every cycle. Drives (CiA 402 with cyclic set-points)
 are handed to procedures as `ctx.drives` as well as `ctx.nodes`. The same models also carry
@@ -20,11 +20,15 @@ from pydantic import BaseModel, Field, model_validator
 
 from bench.config import RunConfig, StrictModel
 from drivers.canopen_node import NodeConfig
+from drivers.drive_config import DriveConfig
+from drivers.drive_limits import DriveLimits
 from drivers.encoder import Encoder
-from drivers.epos import DriveConfig, DriveLimits, EposDrive
+from drivers.epos import Epos4Drive
 from drivers.force_sensor import ForceSensor
+from drivers.interfaces import Drive
 from drivers.network import MasterNetwork
-from drivers.slider import SliderAxis, SliderLimits
+from drivers.slider import SliderAxis
+from drivers.slider_limits import SliderGeometry, SliderLimits
 from protocols.busload import check_schedule, cycle_load
 from protocols.od import (
     ENCODER_EDS_PATH,
@@ -92,22 +96,22 @@ class EposNodeConfig(DriveNodeBase):
 
 
 class SliderNodeConfig(DriveNodeBase):
-    """[nodes.NAME] kind "slider": an EPOS4 moving a slider along a rail (mm)."""
+    """[nodes.NAME] kind "slider": an EPOS4 moving a slider along a rail (m)."""
 
     kind: Literal["slider"]
     gear_ratio: float = Field(1.0, gt=0)
     """Motor revolutions per output (spindle, pulley) revolution."""
-    mm_per_rev: float = Field(gt=0)
-    """Slider travel per output revolution (mm)."""
-    travel_mm: tuple[float, float]
-    max_speed_mm_s: float = Field(gt=0)
-    zero_mm: float = 0.0
-    """Slider position at which the drive reads 0 increments."""
+    lead_m_per_rev: float = Field(gt=0)
+    """Slider travel per output revolution (m)."""
+    travel_m: tuple[float, float]
+    max_speed_m_s: float = Field(gt=0)
+    zero_m: float = 0.0
+    """Slider position at which the drive reads 0 increments (m)."""
 
     @model_validator(mode="after")
     def _travel_ordered(self) -> Self:
-        if not self.travel_mm[0] < self.travel_mm[1]:
-            raise ValueError(f"travel_mm {self.travel_mm}: need min < max")
+        if not self.travel_m[0] < self.travel_m[1]:
+            raise ValueError(f"travel_m {self.travel_m}: need min < max")
         return self
 
 
@@ -135,20 +139,21 @@ class ForceSensorNodeConfig(NodeBase):
     """Process value INTEGER32 with decimal digits (True) or REAL32."""
 
 
-def _epos(network: MasterNetwork, node: EposNodeConfig, cycle_period_s: float) -> EposDrive:
+def _epos(network: MasterNetwork, node: EposNodeConfig, cycle_period_s: float) -> Epos4Drive:
     units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm)
     limits = DriveLimits(node.position_limits_rad, node.max_velocity_rad_s, node.max_torque_nm)
-    return EposDrive(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
-                     node.drive_config(cycle_period_s))
+    return Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
+                      node.drive_config(cycle_period_s))
 
 
 def _slider(network: MasterNetwork, node: SliderNodeConfig, cycle_period_s: float
             ) -> SliderAxis:
-    units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm, node.gear_ratio,
-                       node.mm_per_rev)
-    limits = SliderLimits(node.travel_mm, node.max_speed_mm_s, node.max_torque_nm, node.zero_mm)
-    return SliderAxis(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
-                      node.drive_config(cycle_period_s))
+    units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm)
+    geometry = SliderGeometry(node.lead_m_per_rev, node.gear_ratio, node.zero_m)
+    limits = SliderLimits(node.travel_m, node.max_speed_m_s, node.max_torque_nm)
+    drive = Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), units,
+                       limits.drive_limits(geometry), node.drive_config(cycle_period_s))
+    return SliderAxis(drive, geometry, limits)
 
 
 def _encoder(network: MasterNetwork, node: EncoderNodeConfig, cycle_period_s: float
@@ -166,7 +171,7 @@ def _force_sensor(network: MasterNetwork, node: ForceSensorNodeConfig, cycle_per
     return ForceSensor(network, node.node_id, od, NodeConfig(**node.communication(cycle_period_s)))
 
 
-def _drive_frames(drive: EposDrive) -> list[int]:
+def _drive_frames(drive: Drive) -> list[int]:
     """Every TPDO and the largest RPDO: a drive sends one RPDO per cycle, by mode."""
     return [*(layout.size for layout in drive.tpdos), max(layout.size for layout in drive.rpdos)]
 

@@ -18,7 +18,9 @@ from __future__ import annotations
 import can
 
 from bench.clock import LockstepClock
-from drivers.epos import DriveConfig, DriveLimits, EposDrive
+from drivers.drive_config import DriveConfig
+from drivers.drive_limits import DriveLimits
+from drivers.epos import Epos4Drive
 from drivers.network import MasterNetwork
 from protocols.cia402 import Mode, State
 from protocols.od import EPOS4_EDS_PATH, load_od
@@ -72,7 +74,7 @@ class StiffbenchLockstep:
         self.network = MasterNetwork(self.master_bus, idle=self.sim.poll,
                                      on_frame=self._count if trace else None)
         config = DriveConfig(cycle_period_s=CYCLE_PERIOD_S)
-        self.drives = [EposDrive(self.network, nid, load_od(EPOS4_EDS_PATH, nid), UNITS, LIMITS,
+        self.drives = [Epos4Drive(self.network, nid, load_od(EPOS4_EDS_PATH, nid), UNITS, LIMITS,
                                  config) for nid in NODE_IDS]
         self.sim.power_on()
         for drive in self.drives:

@@ -1,13 +1,10 @@
-"""Master side of the bench: one driver per device kind over a single-threaded CAN network.
+"""The master side of the bench: the drivers that talk CANopen to every node over one CAN bus.
 
-network      MasterNetwork: frame pump (idle hook for in-process sims), SYNC, NMT, heartbeats
-sdo_client   blocking SDO client, typed by the node's object dictionary
-pdo_config   PDO remapping over SDO in pre-operational
-node         CanopenNode: readiness, communication set-up, EMCY faults
-epos         EposDrive: CiA 402 drive (CST/CSP/CSV cyclic, PPM moves, homing) in SI
-slider       SliderAxis: an EposDrive in mm with travel limits
-sensor       SyncSensor: one process value in TPDO1 on SYNC
-encoder      Encoder (CiA 406); force_sensor: ForceSensor (CiA 404); tracker: Tracker interface
-registry     device kind names -> driver classes
-errors       the typed errors
+A single-threaded network (frame pump, SYNC, NMT, heartbeats, EMCY) with a blocking SDO client
+and PDO remapping carries one driver per node: a vendor-neutral CiA 402 drive with the EPOS4's
+deviations in a subclass, a slider axis in metres on top of a drive, the CiA 406 encoder and
+the CiA 404 force sensor, and the interface of a motion-capture tracker. Drivers work in SI,
+check every command against safety limits before it reaches the bus, raise typed errors with
+one-line messages, and are what the runtime and the procedures see through the protocols of
+`drivers.interfaces`. They use only `protocols` and python-can, never the simulator.
 """

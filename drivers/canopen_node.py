@@ -1,6 +1,6 @@
 """Master-side handle on one CANopen slave: readiness, NMT, communication setup, EMCY faults.
 
-Device drivers (EPOS drive, encoder, force sensor) build on `CanopenNode` and add their PDO
+Device drivers (CiA 402 drive, encoder, force sensor) build on `CanopenNode` and add their PDO
 layouts and device-specific configuration.
 """
 
@@ -19,14 +19,16 @@ from drivers.sdo_client import SdoClient
 from protocols.cobid import check_node_id
 from protocols.emcy import Emcy, error_name
 from protocols.nmt import NmtCommand
+from protocols.objects import (
+    COMMUNICATION_CYCLE_PERIOD,
+    CONSUMER_HEARTBEAT_TIME,
+    DEVICE_TYPE,
+    INTERPOLATION_TIME_PERIOD,
+    PRODUCER_HEARTBEAT_TIME,
+)
 from protocols.od import has_object
 from protocols.pdo import PdoLayout
 
-DEVICE_TYPE = 0x1000
-CYCLE_PERIOD = 0x1006
-CONSUMER_HEARTBEAT = 0x1016
-PRODUCER_HEARTBEAT = 0x1017
-INTERPOLATION_PERIOD = 0x60C2
 PDOS_PER_KIND = 4
 
 _INTERPOLATION_EXPONENTS = (-3, -4, -5, -6)  # EPOS4 uses -3 (ms); finer only when needed
@@ -82,7 +84,7 @@ class CanopenNode:
     @property
     def produces_heartbeat(self) -> bool:
         """True when the node has 0x1017 and the configuration asks for a heartbeat."""
-        return self.config.heartbeat_period_s > 0 and has_object(self.od, PRODUCER_HEARTBEAT)
+        return self.config.heartbeat_period_s > 0 and has_object(self.od, PRODUCER_HEARTBEAT_TIME)
 
     def check(self) -> None:
         """Raise the pending device fault, or HeartbeatLostError if the node fell silent."""
@@ -120,17 +122,17 @@ class CanopenNode:
         """Enter pre-operational; write cycle period and heartbeat settings the OD offers."""
         self.network.nmt(NmtCommand.PRE_OPERATIONAL, self.node_id)
         config, sdo, od = self.config, self.sdo, self.od
-        if has_object(od, CYCLE_PERIOD):
-            sdo.write(CYCLE_PERIOD, 0, round(config.cycle_period_s * 1e6))
-        elif has_object(od, INTERPOLATION_PERIOD, 1):
+        if has_object(od, COMMUNICATION_CYCLE_PERIOD):
+            sdo.write(COMMUNICATION_CYCLE_PERIOD, 0, round(config.cycle_period_s * 1e6))
+        elif has_object(od, INTERPOLATION_TIME_PERIOD, 1):
             value, exponent = interpolation_time_period(config.cycle_period_s)
-            sdo.write(INTERPOLATION_PERIOD, 1, value)
-            sdo.write(INTERPOLATION_PERIOD, 2, exponent)
-        if has_object(od, PRODUCER_HEARTBEAT):
-            sdo.write(PRODUCER_HEARTBEAT, 0, round(config.heartbeat_period_s * 1e3))
+            sdo.write(INTERPOLATION_TIME_PERIOD, 1, value)
+            sdo.write(INTERPOLATION_TIME_PERIOD, 2, exponent)
+        if has_object(od, PRODUCER_HEARTBEAT_TIME):
+            sdo.write(PRODUCER_HEARTBEAT_TIME, 0, round(config.heartbeat_period_s * 1e3))
         if config.master_heartbeat is not None:
             master_id, timeout_s = config.master_heartbeat
-            sdo.write(CONSUMER_HEARTBEAT, 1, check_node_id(master_id) << 16
+            sdo.write(CONSUMER_HEARTBEAT_TIME, 1, check_node_id(master_id) << 16
                       | round(timeout_s * 1e3))
 
     def pdo_layout(self, kind: PdoKind, n: int, objects: Sequence[tuple[int, int]],

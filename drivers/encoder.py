@@ -10,10 +10,9 @@ from drivers.canopen_node import NodeConfig
 from drivers.network import MasterNetwork
 from drivers.sync_sensor import SyncSensor
 from protocols.datatypes import UNSIGNED32
+from protocols.objects import MEASURING_UNITS_PER_REVOLUTION, POSITION_VALUE
 from protocols.od import find_variable
 
-MEASURING_UNITS_PER_REV = 0x6001
-POSITION_VALUE = 0x6004
 _WRAP = 1 << 32
 
 
@@ -41,9 +40,9 @@ class Encoder(SyncSensor):
     def configure(self) -> None:
         """Set the resolution 0x6001 if writable, then configure and start (see SyncSensor)."""
         self.wait_ready()
-        resolution = find_variable(self.od, MEASURING_UNITS_PER_REV)
+        resolution = find_variable(self.od, MEASURING_UNITS_PER_REVOLUTION)
         if resolution is not None and resolution.writable:
-            self.sdo.write(MEASURING_UNITS_PER_REV, 0, self.counts_per_rev)
+            self.sdo.write(MEASURING_UNITS_PER_REVOLUTION, 0, self.counts_per_rev)
         super().configure()
 
     @property

@@ -15,11 +15,9 @@ from drivers.canopen_node import NodeConfig
 from drivers.network import MasterNetwork
 from drivers.sync_sensor import SyncSensor
 from protocols.datatypes import FLOAT_TYPES
+from protocols.objects import AI_DECIMAL_DIGITS, AI_PHYSICAL_UNIT, AI_PROCESS_VALUE
 from protocols.od import has_object
 
-AI_PROCESS_VALUE = (0x6130, 1)
-AI_PHYSICAL_UNIT = (0x6131, 1)
-AI_DECIMAL_DIGITS = (0x6132, 1)
 NEWTON = 0x21
 DEFAULT_INTEGER_DIGITS = 3  # mN
 

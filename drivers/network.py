@@ -77,12 +77,12 @@ class MasterNetwork:
             msg = self._tx_message
             msg.arbitration_id = cob_id
             msg.dlc = len(data)
-            msg.data = data
+            msg.data = data  # type: ignore[assignment]  # python-can annotates bytearray; any bytes-like works (see above)
             self.bus.send(msg)
             return
         msg = can.Message(timestamp=time.time(), arbitration_id=cob_id, is_extended_id=False,
                           dlc=len(data), check=False)
-        msg.data = data
+        msg.data = data  # type: ignore[assignment]  # as above: bytes, not copied to a bytearray
         self.bus.send(msg)
         tap(msg, True)
 

@@ -54,14 +54,14 @@ def layout_for(sdo: SdoClient, kind: PdoKind, n: int,
     or the mapping exceeds 64 bits.
     """
     comm_index = kind.comm_index(n)
-    entries = []
+    entries: list[PdoEntry] = []
     for index, sub in objects:
-        var = sdo.variable(index, sub)
-        if not var.pdo_mappable:
+        if not sdo.variable(index, sub).pdo_mappable:
             raise SdoAbortError(sdo.node_id, comm_index + MAPPING_OFFSET, len(entries) + 1,
                                 SdoAbortCode.CANNOT_BE_MAPPED,
                                 f"0x{index:04X}:{sub:02X} is not PDO-mappable, not sent")
-        entries.append(PdoEntry(index, sub, 8 * SIZES[var.data_type], var.data_type))
+        data_type = sdo.data_type(index, sub)
+        entries.append(PdoEntry(index, sub, 8 * SIZES[data_type], data_type))
     bits = sum(entry.bits for entry in entries)
     if bits > MAX_BITS:
         raise SdoAbortError(sdo.node_id, comm_index + MAPPING_OFFSET, 0,

@@ -55,11 +55,12 @@ class SdoClient:
         var = self.variable(index, sub)
         if not var.readable:
             raise self._refused(index, sub, SdoAbortCode.READ_OF_WRITE_ONLY, "write-only")
+        data_type = self._data_type(var, index, sub)
         data = self.upload(index, sub)
-        size = SIZES.get(var.data_type)
+        size = SIZES.get(data_type)
         if size is not None and len(data) > size:  # expedited response without a size
             data = data[:size]
-        return decode_value(var.data_type, data)
+        return decode_value(data_type, data)
 
     def write(self, index: int, sub: int, value: Value) -> None:
         """Write `value` to index:sub, encoded with the data type of the OD."""
@@ -67,14 +68,16 @@ class SdoClient:
         if not var.writable:
             raise self._refused(index, sub, SdoAbortCode.WRITE_OF_READ_ONLY,
                                 f"access {var.access_type}")
-        if var.max is not None and value > var.max:
-            raise self._refused(index, sub, SdoAbortCode.VALUE_TOO_HIGH,
-                                f"{value} above the OD maximum {var.max}")
-        if var.min is not None and value < var.min:
-            raise self._refused(index, sub, SdoAbortCode.VALUE_TOO_LOW,
-                                f"{value} below the OD minimum {var.min}")
+        data_type = self._data_type(var, index, sub)
+        if isinstance(value, int | float):  # the OD's limits bound numbers only
+            if var.max is not None and value > var.max:
+                raise self._refused(index, sub, SdoAbortCode.VALUE_TOO_HIGH,
+                                    f"{value} above the OD maximum {var.max}")
+            if var.min is not None and value < var.min:
+                raise self._refused(index, sub, SdoAbortCode.VALUE_TOO_LOW,
+                                    f"{value} below the OD minimum {var.min}")
         try:
-            data = encode_value(var.data_type, value)
+            data = encode_value(data_type, value)
         except ValueError as exc:
             raise self._refused(index, sub, SdoAbortCode.VALUE_RANGE_EXCEEDED, str(exc)) from None
         self.download(index, sub, data)
@@ -87,6 +90,17 @@ class SdoClient:
                     else SdoAbortCode.OBJECT_DOES_NOT_EXIST)
             raise self._refused(index, sub, code, "not in the node's object dictionary")
         return var
+
+    def data_type(self, index: int, sub: int = 0) -> int:
+        """The CiA 301 data type of index:sub in the node's OD (refused when it has none)."""
+        return self._data_type(self.variable(index, sub), index, sub)
+
+    def _data_type(self, var: ODVariable, index: int, sub: int) -> int:
+        """The CiA 301 data type of `var`; refuses an entry the OD gives none."""
+        if var.data_type is None:
+            raise self._refused(index, sub, SdoAbortCode.GENERAL_ERROR,
+                                "no data type in the node's object dictionary")
+        return int(var.data_type)
 
     def _refused(self, index: int, sub: int, code: int, reason: str) -> SdoAbortError:
         return SdoAbortError(self.node_id, index, sub, code, f"{reason}, not sent")
@@ -140,12 +154,17 @@ class SdoClient:
         except BusTimeout:
             self._send_abort(index, sub, SdoAbortCode.TIMEOUT)
             raise
+        response = self._response
+        if response is None:  # wait_until returns only once _answered() holds
+            raise self._abort(index, sub, SdoAbortCode.GENERAL_ERROR, "no response")
         try:
-            frame = decode_sdo(self._response, is_request=False)
+            frame = decode_sdo(response, is_request=False)
         except SdoFrameError as exc:
             raise self._abort(index, sub, SdoAbortCode.GENERAL_ERROR, str(exc)) from None
         if frame.kind is SdoKind.ABORT:
-            raise SdoAbortError(self.node_id, index, sub, frame.abort_code)
+            raise SdoAbortError(self.node_id, index, sub,
+                                SdoAbortCode.GENERAL_ERROR if frame.abort_code is None
+                                else frame.abort_code)
         if frame.kind not in expected:
             raise self._abort(index, sub, SdoAbortCode.COMMAND_SPECIFIER,
                               f"got {frame.kind.value}, expected {expected[0].value}")

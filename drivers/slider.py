@@ -1,91 +1,195 @@
-"""Linear slider axis on an EPOS drive, in mm: travel and speed limits checked before the bus.
+"""A linear slider axis moved by a CiA 402 drive, in metres: travel and speed checked first.
 
-Slider positions are in mm along the rail; the drive sees the motor shaft in rad through
-`DriveUnits.motor_rad_per_m` (gear ratio and mm per output revolution). `zero_mm` is the slider
-position at which the drive reads 0 increments (where homing sets it).
+Slider positions are in m along the rail; the drive sees its motor shaft in rad through the
+slider's geometry (drivers.slider_limits; `zero_m` is where the drive reads 0 increments,
+where homing sets it). The slider's safety limits are checked in m and m/s before a command
+reaches the drive, whose own limits (rad) are derived from them. The drive's API stays
+available on the axis (delegated, in rad), so a slider axis is a `Drive` too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from canopen.objectdictionary import ObjectDictionary
-
-from drivers.epos import DriveConfig, DriveLimits, EposDrive, Step
-from drivers.errors import SafetyLimitError
-from drivers.network import MasterNetwork
-from protocols.units import DriveUnits
+from drivers.drive_limits import DriveLimits
+from drivers.drive_waits import Step
+from drivers.interfaces import Drive
+from drivers.slider_limits import SliderGeometry, SliderLimits
+from protocols.cia402 import Mode, State
+from protocols.pdo import PdoLayout
 
 
-@dataclass(frozen=True)
-class SliderLimits:
-    """travel_mm: allowed (min, max) slider position; speed_mm_s: bound on |speed|;
-    torque_nm: bound on |motor torque|; zero_mm: slider position at drive position 0."""
+class SliderAxis:
+    """A drive moving a slider: the slider API in m, and the drive's API (rad) delegated.
 
-    travel_mm: tuple[float, float]
-    speed_mm_s: float
-    torque_nm: float
-    zero_mm: float = 0.0
+    Build the drive with `limits.drive_limits(geometry)` (ValueError if its limits are wider);
+    commands through the slider API are checked against the slider limits first, then by
+    the drive.
+    """
 
-
-class SliderAxis(EposDrive):
-    """An EPOS drive moving a slider: the drive API in rad plus an mm API on top."""
-
-    def __init__(self, network: MasterNetwork, node_id: int, od: ObjectDictionary,
-                 units: DriveUnits, limits: SliderLimits, config: DriveConfig | None = None
-                 ) -> None:
-        self.rad_per_mm = units.motor_rad_per_m * 1e-3
+    def __init__(self, drive: Drive, geometry: SliderGeometry, limits: SliderLimits) -> None:
+        allowed, given = limits.drive_limits(geometry), drive.limits
+        if (given.position_rad[0] < allowed.position_rad[0]
+                or given.position_rad[1] > allowed.position_rad[1]
+                or given.velocity_rad_s > allowed.velocity_rad_s
+                or given.torque_nm > allowed.torque_nm):
+            raise ValueError(f"node {drive.node_id}: drive limits {given} are wider than the "
+                             f"slider's {allowed}")
+        self.drive = drive
+        self.geometry = geometry
         self.slider_limits = limits
-        low_mm, high_mm = limits.travel_mm
-        drive_limits = DriveLimits(position_rad=(self._to_rad(low_mm), self._to_rad(high_mm)),
-                                   velocity_rad_s=limits.speed_mm_s * self.rad_per_mm,
-                                   torque_nm=limits.torque_nm)
-        super().__init__(network, node_id, od, units, drive_limits, config)
+        self.node_id = drive.node_id
+        self.expected_tpdo_cob_ids = drive.expected_tpdo_cob_ids
 
-    def _to_rad(self, position_mm: float) -> float:
-        return (position_mm - self.slider_limits.zero_mm) * self.rad_per_mm
+    # --- the slider in metres -----------------------------------------------------------
+    @property
+    def position_m(self) -> float:
+        """Slider position from the last TPDO (m)."""
+        return self.geometry.position_m(self.drive.position_rad)
 
     @property
-    def position_mm(self) -> float:
-        """Slider position from the last TPDO (mm)."""
-        return self.slider_limits.zero_mm + self.position_rad / self.rad_per_mm
+    def velocity_m_s(self) -> float:
+        """Slider speed from the last TPDO (m/s)."""
+        return self.drive.velocity_rad_s / self.geometry.rad_per_m
 
-    @property
-    def velocity_mm_s(self) -> float:
-        """Slider speed from the last TPDO (mm/s)."""
-        return self.velocity_rad_s / self.rad_per_mm
+    def set_target_m(self, position_m: float) -> None:
+        """CSP set-point (m), sent by the next `send_rpdos()`."""
+        self.slider_limits.check_travel(position_m)
+        self.drive.set_target_position(self.geometry.motor_rad(position_m))
 
-    def _check_travel(self, position_mm: float) -> None:
-        low, high = self.slider_limits.travel_mm
-        if not low <= position_mm <= high:
-            raise SafetyLimitError("slider position", position_mm, (low, high), "mm")
-
-    def _check_speed(self, speed_mm_s: float) -> None:
-        limit = self.slider_limits.speed_mm_s
-        if not -limit <= speed_mm_s <= limit:
-            raise SafetyLimitError("slider speed", speed_mm_s, limit, "mm/s")
-
-    def set_target_mm(self, position_mm: float) -> None:
-        """CSP set-point (mm), sent by the next `send_rpdos()`."""
-        self._check_travel(position_mm)
-        self.set_target_position(self._to_rad(position_mm))
-
-    def move_to_mm(self, position_mm: float, speed_mm_s: float | None = None, *,
-                   timeout_s: float = 10.0, step: Step | None = None) -> None:
-        """PPM move to `position_mm` (mm) at `speed_mm_s` if given, waiting for target reached."""
-        self._check_travel(position_mm)
+    def move_to_m(self, position_m: float, speed_m_s: float | None = None, *,
+                  timeout_s: float = 10.0, step: Step | None = None) -> None:
+        """PPM move to `position_m` (m) at `speed_m_s` (m/s) if given, waiting for target
+        reached (timeout in s)."""
+        self.slider_limits.check_travel(position_m)
         velocity_rad_s = None
-        if speed_mm_s is not None:
-            self._check_speed(speed_mm_s)
-            velocity_rad_s = speed_mm_s * self.rad_per_mm
-        self.move_to(self._to_rad(position_mm), velocity_rad_s, timeout_s=timeout_s, step=step)
+        if speed_m_s is not None:
+            self.slider_limits.check_speed(speed_m_s)
+            velocity_rad_s = speed_m_s * self.geometry.rad_per_m
+        self.drive.move_to(self.geometry.motor_rad(position_m), velocity_rad_s,
+                           timeout_s=timeout_s, step=step)
 
-    def home_mm(self, method: int, switch_speed_mm_s: float, zero_speed_mm_s: float,
-                acceleration_mm_s2: float, *, timeout_s: float = 30.0,
-                step: Step | None = None) -> None:
-        """Home with CiA 402 `method`, speeds in mm/s, acceleration in mm/s^2."""
-        self._check_speed(switch_speed_mm_s)
-        self._check_speed(zero_speed_mm_s)
-        k = self.rad_per_mm
-        self.home(method, switch_speed_mm_s * k, zero_speed_mm_s * k, acceleration_mm_s2 * k,
-                  timeout_s=timeout_s, step=step)
+    def home_m(self, method: int, switch_speed_m_s: float, zero_speed_m_s: float,
+               acceleration_m_s2: float, *, timeout_s: float = 30.0,
+               step: Step | None = None) -> None:
+        """Home with homing `method`, speeds in m/s, acceleration in m/s^2 (timeout in s)."""
+        self.slider_limits.check_speed(switch_speed_m_s)
+        self.slider_limits.check_speed(zero_speed_m_s)
+        k = self.geometry.rad_per_m
+        self.drive.home(method, switch_speed_m_s * k, zero_speed_m_s * k, acceleration_m_s2 * k,
+                        timeout_s=timeout_s, step=step)
+
+    # --- the drive, delegated (SliderAxis is a Drive in rad of the motor shaft too) ------
+    @property
+    def fresh(self) -> bool:
+        """True when the drive's TPDOs of the current SYNC cycle have arrived."""
+        return self.drive.fresh
+
+    @property
+    def state(self) -> State:
+        """The drive's CiA 402 state."""
+        return self.drive.state
+
+    @property
+    def mode(self) -> Mode | None:
+        """The drive's mode of operation."""
+        return self.drive.mode
+
+    @property
+    def position_rad(self) -> float:
+        """The motor shaft's position (rad)."""
+        return self.drive.position_rad
+
+    @property
+    def velocity_rad_s(self) -> float:
+        """The motor shaft's velocity (rad/s)."""
+        return self.drive.velocity_rad_s
+
+    @property
+    def torque_nm(self) -> float:
+        """The motor's torque (N m)."""
+        return self.drive.torque_nm
+
+    @property
+    def limits(self) -> DriveLimits:
+        """The drive's limits (motor shaft)."""
+        return self.drive.limits
+
+    @property
+    def tpdos(self) -> tuple[PdoLayout, ...]:
+        """The drive's TPDO layouts."""
+        return self.drive.tpdos
+
+    @property
+    def rpdos(self) -> tuple[PdoLayout, ...]:
+        """The drive's RPDO layouts."""
+        return self.drive.rpdos
+
+    def configure(self) -> None:
+        """Configure and start the drive."""
+        self.drive.configure()
+
+    def check(self) -> None:
+        """Raise the drive's pending fault or a lost heartbeat."""
+        self.drive.check()
+
+    def set_mode(self, mode: Mode) -> None:
+        """Switch the drive's mode of operation."""
+        self.drive.set_mode(mode)
+
+    def enable(self) -> None:
+        """Enable the drive, holding where it is."""
+        self.drive.enable()
+
+    def disable(self) -> None:
+        """Disable the drive's voltage."""
+        self.drive.disable()
+
+    def quick_stop(self) -> None:
+        """Quick-stop the drive."""
+        self.drive.quick_stop()
+
+    def fault_reset(self) -> None:
+        """Reset the drive's fault."""
+        self.drive.fault_reset()
+
+    def safe_stop(self, step: Step | None = None) -> None:
+        """Leave the drive disabled whatever happened (never raises)."""
+        self.drive.safe_stop(step)
+
+    def set_target_torque(self, torque_nm: float) -> None:
+        """CST set-point of the motor (N m)."""
+        self.drive.set_target_torque(torque_nm)
+
+    def set_target_position(self, position_rad: float) -> None:
+        """CSP set-point of the motor shaft (rad)."""
+        self.drive.set_target_position(position_rad)
+
+    def set_target_velocity(self, velocity_rad_s: float) -> None:
+        """CSV set-point of the motor shaft (rad/s)."""
+        self.drive.set_target_velocity(velocity_rad_s)
+
+    def send_rpdos(self) -> None:
+        """Send the drive's set-points of this cycle."""
+        self.drive.send_rpdos()
+
+    def start_move(self, position_rad: float, velocity_rad_s: float | None = None,
+                   step: Step | None = None) -> None:
+        """Start a PPM move of the motor shaft (rad, rad/s)."""
+        self.drive.start_move(position_rad, velocity_rad_s, step)
+
+    def move_to(self, position_rad: float, velocity_rad_s: float | None = None, *,
+                timeout_s: float = 10.0, step: Step | None = None) -> None:
+        """PPM move of the motor shaft (rad, rad/s), waiting for target reached (s)."""
+        self.drive.move_to(position_rad, velocity_rad_s, timeout_s=timeout_s, step=step)
+
+    def start_homing(self, method: int, switch_speed_rad_s: float, zero_speed_rad_s: float,
+                     acceleration_rad_s2: float) -> None:
+        """Start homing the motor shaft (rad/s, rad/s^2)."""
+        self.drive.start_homing(method, switch_speed_rad_s, zero_speed_rad_s,
+                                acceleration_rad_s2)
+
+    def home(self, method: int, switch_speed_rad_s: float, zero_speed_rad_s: float,
+             acceleration_rad_s2: float, *, timeout_s: float = 30.0,
+             step: Step | None = None) -> None:
+        """Home the motor shaft (rad/s, rad/s^2), waiting for homing attained (s)."""
+        self.drive.home(method, switch_speed_rad_s, zero_speed_rad_s, acceleration_rad_s2,
+                        timeout_s=timeout_s, step=step)

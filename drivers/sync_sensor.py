@@ -7,7 +7,6 @@ from canopen.objectdictionary import ObjectDictionary
 from drivers.canopen_node import CanopenNode, NodeConfig
 from drivers.network import MasterNetwork
 from drivers.pdo_config import PdoKind
-from protocols.datatypes import Value
 
 TPDO_TRANSMISSION = 1  # every SYNC
 
@@ -34,11 +33,15 @@ class SyncSensor(CanopenNode):
         self.map_pdos(PdoKind.TPDO, (self.tpdo,))
         self.start()
 
-    def read_raw(self) -> Value:
+    def read_raw(self) -> int | float:
         """Read the process value by SDO (device units), e.g. before PDOs flow."""
         self.check()
-        self.raw_value = self.sdo.read(*self.value_object)
-        return self.raw_value
+        value = self.sdo.read(*self.value_object)
+        if not isinstance(value, int | float):
+            raise TypeError(f"node {self.node_id}: process value 0x{self.value_object[0]:04X}:"
+                            f"{self.value_object[1]:02X} is not a number ({value!r})")
+        self.raw_value = value
+        return value
 
     @property
     def fresh(self) -> bool:

@@ -7,11 +7,12 @@ one is served by the runtime from the plant. Both satisfy `Tracker`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 from protocols.tracking import TrackerSample
 
 
+@runtime_checkable
 class Tracker(Protocol):
     """A source of tracker samples; `poll` returns the newest one."""
 

@@ -12,10 +12,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from drivers.interfaces import Drive, Driver
+from drivers.tracker import Tracker
 from procedures.reporting import ReportSection
 
 
@@ -51,9 +53,10 @@ class RunContext(Protocol):
 
     params: Any
     """The procedure's validated parameter model."""
-    nodes: Mapping[str, Any]
-    """Every driver of the bench by node name (EposDrive, SliderAxis, encoder, ...)."""
-    drives: Mapping[str, Any]
+    nodes: Mapping[str, Driver | Tracker]
+    """Every driver of the bench by node name (Epos4Drive, SliderAxis, Encoder, ...), and
+    sources that are no CAN node (a tracker)."""
+    drives: Mapping[str, Drive]
     """The motion drives among `nodes` (those with CiA 402 and cyclic set-points)."""
 
     @property
@@ -93,6 +96,21 @@ class RunContext(Protocol):
     def output_path(self, filename: str) -> Path:
         """Where to write the procedure's own data file `filename` (in the run folder)."""
         ...
+
+
+NodeT = TypeVar("NodeT")
+
+
+def require_node(ctx: RunContext, name: str, kind: type[NodeT], what: str) -> NodeT:
+    """The driver of node `name` as a `kind`; ProcedureAbortError naming `what` when the
+    bench has no such node, or one of another kind."""
+    node = ctx.nodes.get(name)
+    if node is None:
+        raise ProcedureAbortError(f"no {what}: this procedure needs node '{name}', which the "
+                                  f"bench does not provide")
+    if not isinstance(node, kind):
+        raise ProcedureAbortError(f"node '{name}' is no {what} ({type(node).__name__})")
+    return node
 
 
 class Procedure:

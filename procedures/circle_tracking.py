@@ -20,6 +20,7 @@ import csv
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import Field
 
 from models.cable_robot import CableRobotParams
@@ -57,6 +58,31 @@ class CircleTrackingParameters(CablePlanningParameters):
     soft_extension_mm: float = Field(20.0, gt=0.0, lt=100.0)
     settle_s: float = Field(2.0, ge=0.0)
     """Hold at the first point before each run."""
+
+    @property
+    def radius_m(self) -> float:
+        """`radius_mm` in m."""
+        return self.radius_mm * 1e-3
+
+    @property
+    def centre_m(self) -> NDArray[np.float64]:
+        """`centre_mm` in m."""
+        return np.asarray(self.centre_mm) * 1e-3
+
+    @property
+    def max_speed_m_s(self) -> float:
+        """`max_speed_mm_s` in m/s."""
+        return self.max_speed_mm_s * 1e-3
+
+    @property
+    def max_accel_m_s2(self) -> float | None:
+        """`max_accel_mm_s2` in m/s^2 (None: no acceleration limit)."""
+        return None if self.max_accel_mm_s2 is None else self.max_accel_mm_s2 * 1e-3
+
+    @property
+    def soft_extension_m(self) -> float:
+        """`soft_extension_mm` in m."""
+        return self.soft_extension_mm * 1e-3
 
 
 def write_trajectories(path: Path, plans: dict[str, SliderTrajectory]) -> None:
@@ -102,18 +128,18 @@ class CircleTracking(Procedure):
         self.errors: dict[str, TrackingErrors] = {}
 
     def _plan(self, p: CircleTrackingParameters) -> None:
-        path = circle_path(p.n_points, p.radius_mm * 1e-3, np.asarray(p.centre_mm) * 1e-3)
+        path = circle_path(p.n_points, p.radius_m, p.centre_m)
         objective, limits = MaxStiffness(), p.planning_limits()
         soft = plan_soft(self.robot, path, objective, dt_s=p.dt_s,
-                         soft_extension_m=p.soft_extension_mm * 1e-3, limits=limits)
+                         soft_extension_m=p.soft_extension_m, limits=limits)
         if not soft.converged.all():
             index = int(np.argmin(soft.converged))
             raise ProcedureAbortError(f"soft plan: point {index} cannot be held with the base at "
                                  "mid-travel inside the limits")
         try:
             stiff = plan_velocity_limited(
-                self.robot, path, objective, dt_s=p.dt_s, max_speed_m_s=p.max_speed_mm_s * 1e-3,
-                max_accel_m_s2=None if p.max_accel_mm_s2 is None else p.max_accel_mm_s2 * 1e-3,
+                self.robot, path, objective, dt_s=p.dt_s, max_speed_m_s=p.max_speed_m_s,
+                max_accel_m_s2=p.max_accel_m_s2,
                 n_starts=p.n_starts, limits=limits)
         except InfeasiblePlanError as error:
             raise ProcedureAbortError(f"stiff plan: {error}") from None
@@ -133,10 +159,13 @@ class CircleTracking(Procedure):
             plan = self.plans[run]
             start = 0.05 + 0.95 * n / len(RUNS)
             ctx.progress(start, f"{run}: to the start")
-            rig.move_to(plan.sliders_m[0], p.move_speed_mm_s * 1e-3)
+            rig.move_to(plan.sliders_m[0], p.move_speed_m_s)
             rig.hold(p.settle_s)
-            record = rig.follow(plan.times_s, plan.sliders_m, plan.poses_m, lambda f, s=start,
-                                run=run: ctx.progress(s + 0.95 / len(RUNS) * f, f"{run} run"))
+
+            def progress(fraction: float, start: float = start, run: str = run) -> None:
+                ctx.progress(start + 0.95 / len(RUNS) * fraction, f"{run} run")
+
+            record = rig.follow(plan.times_s, plan.sliders_m, plan.poses_m, progress)
             self.records[run] = record
             self.errors[run] = tracking_errors(record.tracked_m, record.commanded_m)
             ctx.fit(f"tracking_{run}", self.errors[run])

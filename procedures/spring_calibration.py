@@ -19,12 +19,13 @@ from dataclasses import dataclass
 from typing import Self
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import Field, model_validator
 
 from models.cable_robot import CableRobotParams, cable_lengths, l1_for_extensions
 from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
 from procedures.cable import figures
-from procedures.cable.calibration import FILENAME, CalibratedSprings
+from procedures.cable.calibration import FILENAME, CalibratedSprings, triple
 from procedures.cable.rig import CableRig, RigSettings
 from procedures.cable.spring_fit import SpringFit, fit_spring
 from procedures.reporting import ReportSection, ReportTable
@@ -48,6 +49,22 @@ class SpringCalibrationParameters(ProcedureParameters):
     pose_average_s: float = Field(0.5, gt=0.0)
     guard_margin_mm: float = Field(1.0, ge=0.0, lt=50.0)
     tracker_max_gap_s: float = Field(0.1, gt=0.0)
+
+    @property
+    def move_speed_m_s(self) -> float:
+        """`move_speed_mm_s` in m/s."""
+        return self.move_speed_mm_s * 1e-3
+
+    @property
+    def clamp_position_m(self) -> NDArray[np.float64] | None:
+        """`clamp_position_mm` in m."""
+        if self.clamp_position_mm is None:
+            return None
+        return np.asarray(self.clamp_position_mm, dtype=float) * 1e-3
+
+    def rig_settings(self) -> RigSettings:
+        """The rig's guard and monitor settings (SI)."""
+        return RigSettings(self.guard_margin_mm * 1e-3, tracker_max_gap_s=self.tracker_max_gap_s)
 
     @model_validator(mode="after")
     def _range_ordered(self) -> Self:
@@ -91,36 +108,36 @@ class SpringCalibration(Procedure):
     def __init__(self) -> None:
         self.steps: list[CalibrationStep] = []
         self.fits: list[SpringFit] = []
-        self.clamp_m: np.ndarray | None = None
+        self.clamp_m: NDArray[np.float64] | None = None
         self.nominal = CableRobotParams()
         self.file_name = ""
 
     def run(self, ctx: RunContext) -> None:
         """Clamp, then every cable up and down, fits and the calibration file."""
         p: SpringCalibrationParameters = ctx.params
-        settings = RigSettings(p.guard_margin_mm * 1e-3, tracker_max_gap_s=p.tracker_max_gap_s)
-        rig = CableRig(ctx, self.nominal, settings, use_tracker=p.clamp_position_mm is None,
+        rig = CableRig(ctx, self.nominal, p.rig_settings(), use_tracker=p.clamp_position_mm is None,
                        extra_signals=("cable", "set_extension_m"))
         rig.enable()
-        self._clamp(ctx, rig, p)
+        clamp_m = self._clamp(ctx, rig, p)
         for n, cable in enumerate(CABLES):
-            self._calibrate(ctx, rig, p, cable, n)
+            self._calibrate(ctx, rig, p, clamp_m, cable, n)
         ctx.prompt("release_end_effector", "Release the end-effector clamp")
         rig.guard.clamp_m = None
         self._analyse(ctx)
 
-    def _clamp(self, ctx: RunContext, rig: CableRig, p: SpringCalibrationParameters) -> None:
+    def _clamp(self, ctx: RunContext, rig: CableRig, p: SpringCalibrationParameters
+               ) -> NDArray[np.float64]:
+        """Clamp the end-effector; its pose (m)."""
         ctx.prompt("clamp_end_effector", "Clamp the end-effector where it stands")
-        if p.clamp_position_mm is not None:
-            self.clamp_m = np.asarray(p.clamp_position_mm, dtype=float) * 1e-3
-        else:
-            window = rig.hold(p.pose_average_s)
-            self.clamp_m = window.pose_m
-        rig.guard.clamp_m = self.clamp_m
+        clamp_m = p.clamp_position_m
+        if clamp_m is None:
+            clamp_m = rig.hold(p.pose_average_s).pose_m
+        self.clamp_m = rig.guard.clamp_m = clamp_m
         ctx.progress(0.02, "clamped")
+        return clamp_m
 
     def _calibrate(self, ctx: RunContext, rig: CableRig, p: SpringCalibrationParameters,
-                   cable: int, n: int) -> None:
+                   clamp_m: NDArray[np.float64], cable: int, n: int) -> None:
         """Tare, mount, step slider `cable`1 up and down, return it, unmount."""
         i = cable - 1
         rig.signals.update(cable=float(cable), set_extension_m=math.nan)
@@ -131,22 +148,23 @@ class SpringCalibration(Procedure):
         start = rig.target_m.copy()
         up = np.linspace(p.extension_min_mm, p.extension_max_mm, p.steps)
         schedule = [("up", e) for e in up] + [("down", e) for e in up[-2::-1]]
-        l1_at_rest = l1_for_extensions(self.nominal, start[3:], self.clamp_m, 0.0)[i]
+        l1_at_rest = l1_for_extensions(self.nominal, start[3:], clamp_m, 0.0)[i]
         for k, (direction, extension_mm) in enumerate(schedule):
+            extension_m = extension_mm * 1e-3
             target = start.copy()
-            target[i] = l1_at_rest + extension_mm * 1e-3
-            rig.signals["set_extension_m"] = extension_mm * 1e-3
-            rig.move_to(target, p.move_speed_mm_s * 1e-3)
+            target[i] = l1_at_rest + extension_m
+            rig.signals["set_extension_m"] = extension_m
+            rig.move_to(target, p.move_speed_m_s)
             rig.hold(p.settle_s)
             window = rig.hold(p.average_s)
             length = cable_lengths(self.nominal, window.sliders_m[:3], window.sliders_m[3:],
-                                   self.clamp_m)[i] * 1e3
+                                   clamp_m)[i] * 1e3
             self.steps.append(CalibrationStep(cable, direction, float(extension_mm),
                                               float(length), window.force_n))
             ctx.progress(0.02 + 0.96 * (n + (k + 1) / len(schedule)) / len(CABLES),
                          f"cable {cable} {direction} {extension_mm:.0f} mm")
         rig.signals["set_extension_m"] = math.nan
-        rig.move_to(start, p.move_speed_mm_s * 1e-3)
+        rig.move_to(start, p.move_speed_m_s)
         ctx.prompt("unmount_force_sensor", f"Remove the force sensor from cable {cable}")
 
     def _analyse(self, ctx: RunContext) -> None:
@@ -166,9 +184,9 @@ class SpringCalibration(Procedure):
             (f.spring_rate_ci95_n_per_mm[1] - f.spring_rate_n_per_mm) / f.spring_rate_n_per_mm
             for f in self.fits))
         calibration = CalibratedSprings(
-            tuple(f.spring_rate_n_per_mm for f in self.fits),
+            triple(f.spring_rate_n_per_mm for f in self.fits),
             tuple(f.spring_rate_ci95_n_per_mm for f in self.fits),
-            tuple(f.rest_length_mm for f in self.fits),
+            triple(f.rest_length_mm for f in self.fits),
             tuple(f.rest_length_ci95_mm for f in self.fits))
         path = ctx.output_path(FILENAME)
         calibration.write(path)
@@ -177,7 +195,7 @@ class SpringCalibration(Procedure):
 
     def report_sections(self) -> tuple[ReportSection, ...]:
         """Fit table and force-length plots of each cable."""
-        if not self.fits:
+        if not self.fits or self.clamp_m is None:
             return ()
         rows = tuple((f"cable {f.cable}", f.spring_rate_n_per_mm,
                       f"{f.spring_rate_ci95_n_per_mm[0]:.5f} .. "

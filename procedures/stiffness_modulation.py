@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import Field
 
 from models.cable_robot import CableRobotParams, pulling_map
@@ -71,6 +72,16 @@ class StiffnessModulationParameters(CablePlanningParameters):
     overcome the casters' stiction."""
     settle_s: float = Field(1.0, ge=0.0)
     average_s: float = Field(1.0, gt=0.0)
+
+    @property
+    def pose_m(self) -> NDArray[np.float64]:
+        """`pose_mm` in m."""
+        return np.asarray(self.pose_mm, dtype=float) * 1e-3
+
+    @property
+    def perturbation_m(self) -> float:
+        """`perturbation_mm` in m."""
+        return self.perturbation_mm * 1e-3
 
 
 @dataclass(frozen=True)
@@ -148,7 +159,7 @@ class StiffnessModulation(Procedure):
         self.robot = p.robot()
         rig = CableRig(ctx, self.robot, p.rig_settings(), use_tracker=True,
                        extra_signals=("applied_force_x_n", "applied_force_y_n"))
-        pose_m = np.asarray(p.pose_mm, dtype=float) * 1e-3
+        pose_m = p.pose_m
         for objective_name, objective in self._objectives(p).items():
             for mode in MODES:
                 try:
@@ -165,7 +176,7 @@ class StiffnessModulation(Procedure):
         rig.enable()
         for n, (key, plan) in enumerate(self.plans.items()):
             ctx.progress(0.05 + 0.95 * n / len(self.plans), f"{key}: move")
-            rig.move_to(plan.sliders_m, p.move_speed_mm_s * 1e-3)
+            rig.move_to(plan.sliders_m, p.move_speed_m_s)
             self.checks[key] = self._check(ctx, rig, p, key, plan)
             ctx.fit(key, self.checks[key])
         ctx.measure("stiffness_check_error_max",
@@ -198,7 +209,7 @@ class StiffnessModulation(Procedure):
             units, plan.stiffness_n_per_m, pulling_map(self.robot, plan.l2_m, plan.pose_m),
             rig.monitor.extensions_m(unloaded.sliders_m, unloaded.pose_m),
             (low + PERTURBATION_RESERVE_M, high - PERTURBATION_RESERVE_M),
-            p.perturbation_mm * 1e-3)
+            p.perturbation_m)
         usable = magnitudes >= p.min_perturbation_n
         forces, poses = [np.zeros(2)], [unloaded.pose_m]
         for force in magnitudes[usable, None] * units[usable]:

@@ -54,7 +54,7 @@ def encode_heartbeat(state: NmtState) -> bytes:
     return bytes((NmtState(state),))
 
 
-def decode_heartbeat(data: bytes) -> NmtState:
+def decode_heartbeat(data: bytes | bytearray) -> NmtState:
     """State of a heartbeat frame; bit 7 (node-guarding toggle) is ignored."""
     if len(data) != 1:
         raise ValueError(f"heartbeat frame must be 1 byte, got {len(data)}")

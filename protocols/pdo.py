@@ -70,6 +70,7 @@ class PdoLayout:
     transmission_type: int
     entries: tuple[PdoEntry, ...]
     _struct: struct.Struct = field(init=False, repr=False, compare=False)
+    _integers_only: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         entries = tuple(PdoEntry(*entry) for entry in self.entries)
@@ -85,6 +86,8 @@ class PdoLayout:
             raise ValueError(f"PDO 0x{self.can_id:03X} maps {layout.size * 8} bits, over 64")
         object.__setattr__(self, "entries", entries)
         object.__setattr__(self, "_struct", layout)
+        object.__setattr__(self, "_integers_only", not any(
+            entry.data_type in datatypes.FLOAT_TYPES for entry in entries))
 
     @property
     def can_id(self) -> int:
@@ -112,8 +115,18 @@ class PdoLayout:
         except struct.error as exc:
             raise ValueError(f"PDO 0x{self.can_id:03X} values {tuple(values)}: {exc}") from None
 
-    def unpack(self, data: bytes) -> tuple[int | float, ...]:
+    def unpack(self, data: bytes | bytearray) -> tuple[int | float, ...]:
         """One value per entry; extra trailing bytes are ignored, as CiA 301 allows."""
+        try:
+            return self._struct.unpack_from(data)
+        except struct.error:
+            raise PdoLengthError(f"PDO 0x{self.can_id:03X} has {len(data)} bytes, "
+                                 f"mapping needs {self.size}") from None
+
+    def unpack_integers(self, data: bytes | bytearray) -> tuple[int, ...]:
+        """`unpack` of a layout that maps integers only (ValueError at the call otherwise)."""
+        if not self._integers_only:
+            raise ValueError(f"PDO 0x{self.can_id:03X} maps a floating-point object")
         try:
             return self._struct.unpack_from(data)
         except struct.error:

@@ -14,6 +14,7 @@ limits stay nominal); the planner, the command guard and the monitors then all u
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -24,6 +25,23 @@ FORMAT = "stiffbench-cable-springs/1"
 FILENAME = "calibration.json"
 
 Triple = tuple[float, float, float]
+Interval = tuple[float, float]
+
+
+def triple(values: Iterable[float]) -> Triple:
+    """Three floats of `values`; ValueError when there are not three."""
+    items = [float(v) for v in values]
+    if len(items) != 3:
+        raise ValueError(f"needs three values, got {len(items)}")
+    return items[0], items[1], items[2]
+
+
+def interval(values: Iterable[float]) -> Interval:
+    """(low, high) of `values`; ValueError when there are not two."""
+    items = [float(v) for v in values]
+    if len(items) != 2:
+        raise ValueError(f"an interval needs two values, got {len(items)}")
+    return items[0], items[1]
 
 
 @dataclass(frozen=True)
@@ -31,15 +49,16 @@ class CalibratedSprings:
     """Calibrated springs: rates (N/mm) and rest lengths (mm) with 95 % intervals."""
 
     spring_rate_n_per_mm: Triple
-    spring_rate_ci95_n_per_mm: tuple[tuple[float, float], ...]
+    spring_rate_ci95_n_per_mm: tuple[Interval, ...]
     rest_length_mm: Triple
-    rest_length_ci95_mm: tuple[tuple[float, float], ...]
+    rest_length_ci95_mm: tuple[Interval, ...]
 
     def apply(self, params: CableRobotParams) -> CableRobotParams:
         """`params` with these spring rates and rest lengths (SI)."""
-        return replace(params,
-                       spring_rate_n_per_m=tuple(k * 1e3 for k in self.spring_rate_n_per_mm),
-                       rest_length_m=tuple(length * 1e-3 for length in self.rest_length_mm))
+        k1, k2, k3 = self.spring_rate_n_per_mm
+        l1, l2, l3 = self.rest_length_mm
+        return replace(params, spring_rate_n_per_m=(k1 * 1e3, k2 * 1e3, k3 * 1e3),
+                       rest_length_m=(l1 * 1e-3, l2 * 1e-3, l3 * 1e-3))
 
     def write(self, path: Path) -> None:
         """Write the calibration file (JSON)."""
@@ -58,18 +77,16 @@ class CalibratedSprings:
             document = json.loads(path.read_text(encoding="utf-8"))
             if document.get("format") != FORMAT:
                 raise ValueError(f"format is not {FORMAT!r}")
-            calibration = cls(
-                tuple(float(k) for k in document["spring_rate_n_per_mm"]),
-                tuple(tuple(map(float, ci)) for ci in document["spring_rate_ci95_n_per_mm"]),
-                tuple(float(length) for length in document["rest_length_mm"]),
-                tuple(tuple(map(float, ci)) for ci in document["rest_length_ci95_mm"]))
+            rates = [float(k) for k in document["spring_rate_n_per_mm"]]
+            rest_lengths = [float(length) for length in document["rest_length_mm"]]
+            rate_intervals = tuple(interval(ci) for ci in document["spring_rate_ci95_n_per_mm"])
+            rest_intervals = tuple(interval(ci) for ci in document["rest_length_ci95_mm"])
         except (OSError, ValueError, KeyError, TypeError) as error:
             raise ProcedureAbortError(f"calibration file '{path}': {error}") from None
-        if len(calibration.spring_rate_n_per_mm) != 3 or len(calibration.rest_length_mm) != 3 \
-                or min(calibration.spring_rate_n_per_mm) <= 0:
+        if len(rates) != 3 or len(rest_lengths) != 3 or min(rates) <= 0:
             raise ProcedureAbortError(f"calibration file '{path}': needs three positive spring "
-                                 "rates and three rest lengths")
-        return calibration
+                                      "rates and three rest lengths")
+        return cls(triple(rates), rate_intervals, triple(rest_lengths), rest_intervals)
 
 
 def planner_params(calibration_file: Path | None) -> CableRobotParams:

@@ -50,6 +50,11 @@ class CablePlanningParameters(ProcedureParameters):
     n_starts: int = Field(8, ge=1, le=200)
     """Optimiser starts per configuration."""
 
+    @property
+    def move_speed_m_s(self) -> float:
+        """`move_speed_mm_s` in m/s."""
+        return self.move_speed_mm_s * 1e-3
+
     def robot(self) -> CableRobotParams:
         """The planner's robot: nominal, or with the calibrated springs."""
         return planner_params(self.calibration_file)

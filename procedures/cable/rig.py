@@ -1,7 +1,7 @@
 """The cable robot as a procedure drives it: six slider axes, force sensor, tracker.
 
 Sliders are addressed in the planner's order (l11, l21, l31, l12, l22, l32; side i's cable
-anchor i1 and pulley i2) and in metres; the rig converts to the drivers' mm. Every command
+anchor i1 and pulley i2) and in metres, as the slider axes take them. Every command
 of the six goes through the ExtensionGuard before any driver gets it, every cycle through the
 CableMonitor, and every cycle is recorded (signals in SI, one column per quantity).
 """
@@ -11,15 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from drivers.force_sensor import ForceSensor
 from drivers.slider import SliderAxis
 from drivers.tracker import Tracker
 from models.cable_robot import CableRobotParams
-from procedures.base import ProcedureAbortError, RunContext
+from procedures.base import ProcedureAbortError, RunContext, require_node
 from procedures.cable.guard import ExtensionGuard
 from procedures.cable.monitor import CableMonitor
 from protocols.cia402 import Mode
@@ -65,15 +65,14 @@ class FollowRecord:
     commanded_m: Array        # (m, 2)
 
 
-def require_node(ctx: RunContext, name: str, what: str) -> Any:
-    """The driver of node `name`; ProcedureAbortError naming `what` when the bench has none."""
-    node = ctx.nodes.get(name)
-    if node is None:
-        served = " (a simulated tracker is served in-process only)" if name == TRACKER_NODE \
-            else ""
-        raise ProcedureAbortError(f"no {what}: this procedure needs node '{name}', which the "
-                                  f"bench does not provide{served}")
-    return node
+def require_tracker(ctx: RunContext) -> Tracker:
+    """The motion-capture tracker; ProcedureAbortError when the bench has none."""
+    tracker = ctx.nodes.get(TRACKER_NODE)
+    if not isinstance(tracker, Tracker):
+        raise ProcedureAbortError(f"no motion-capture tracker: this procedure needs node "
+                                  f"'{TRACKER_NODE}', which the bench does not provide (a "
+                                  f"simulated tracker is served in-process only)")
+    return tracker
 
 
 class CableRig:
@@ -82,14 +81,14 @@ class CableRig:
     def __init__(self, ctx: RunContext, params: CableRobotParams, settings: RigSettings, *,
                  use_tracker: bool, extra_signals: Iterable[str] = ()) -> None:
         self.ctx = ctx
-        self.sliders: tuple[SliderAxis, ...] = tuple(
-            require_node(ctx, name, "slider axis") for name in SLIDER_NODES)
-        self.tracker: Tracker | None = (require_node(ctx, TRACKER_NODE, "motion-capture tracker")
-                                        if use_tracker else None)
-        self.force_sensor = ctx.nodes.get(FORCE_SENSOR_NODE)
-        low = max(s.slider_limits.travel_mm[0] for s in self.sliders) * 1e-3
-        high = min(s.slider_limits.travel_mm[1] for s in self.sliders) * 1e-3
-        speed_m_s = min(s.slider_limits.speed_mm_s for s in self.sliders) * 1e-3
+        self.sliders = tuple(require_node(ctx, name, SliderAxis, "slider axis")
+                             for name in SLIDER_NODES)
+        self.tracker = require_tracker(ctx) if use_tracker else None
+        self.force_sensor = (require_node(ctx, FORCE_SENSOR_NODE, ForceSensor, "force sensor")
+                             if FORCE_SENSOR_NODE in ctx.nodes else None)
+        low = max(s.slider_limits.travel_m[0] for s in self.sliders)
+        high = min(s.slider_limits.travel_m[1] for s in self.sliders)
+        speed_m_s = min(s.slider_limits.max_speed_m_s for s in self.sliders)
         self.max_speed_m_s = speed_m_s
         self.guard = ExtensionGuard(params, (low, high), speed_m_s * ctx.cycle_period_s,
                                     settings.guard_margin_m, self.positions_m())
@@ -114,7 +113,7 @@ class CableRig:
     # --- state --------------------------------------------------------------------------
     def positions_m(self) -> Array:
         """Measured slider positions (6,) (m), planner order."""
-        return np.array([s.position_mm for s in self.sliders]) * 1e-3
+        return np.array([s.position_m for s in self.sliders])
 
     def ee_pose_m(self) -> Array | None:
         """The end-effector pose (m): the clamp pose when clamped, else the last tracked."""
@@ -122,7 +121,7 @@ class CableRig:
 
     def force_n(self) -> float:
         """The in-line force sensor's reading (N); NaN without a sensor."""
-        return math.nan if self.force_sensor is None else float(self.force_sensor.force_n)
+        return math.nan if self.force_sensor is None else self.force_sensor.force_n
 
     # --- commands -----------------------------------------------------------------------
     def enable(self) -> None:
@@ -142,7 +141,7 @@ class CableRig:
             return
         self.guard.check(s)
         for slider, value in zip(self.sliders, s, strict=True):
-            slider.set_target_mm(float(value) * 1e3)
+            slider.set_target_m(float(value))
         self.target_m = s.copy()
 
     def cycle(self) -> None:

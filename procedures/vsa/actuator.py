@@ -17,9 +17,11 @@ import enum
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
+from drivers.encoder import Encoder
 from drivers.errors import SafetyLimitError
+from drivers.force_sensor import ForceSensor
 from models import vsa
-from procedures.base import RunContext
+from procedures.base import RunContext, require_node
 from procedures.vsa.paths import Plan, link_plan, preset_plan
 from procedures.vsa.position_loop import PositionPid, design_pid
 from protocols.cia402 import Mode
@@ -58,8 +60,8 @@ class VsaActuator:
         self.model = model
         self.stage = model.stage_ratio
         self.drives = (ctx.drives[MOTOR1], ctx.drives[MOTOR2])
-        self.encoder = ctx.nodes[OUTPUT]
-        self.clamp = ctx.nodes[CLAMP]
+        self.encoder = require_node(ctx, OUTPUT, Encoder, "output encoder")
+        self.clamp = require_node(ctx, CLAMP, ForceSensor, "clamp torque sensor")
         self.link_limit_rad = link_limit_rad
         reflected = link_inertia_kg_m2 / model.motor_to_link_ratio**2
         inertias = (model.motor1.rotor_inertia_kg_m2 + reflected,

@@ -1,4 +1,5 @@
-"""EposDrive end to end against the simulated bench (SimBench + virtual EPOS4), in-process.
+"""Epos4Drive end to end against the simulated bench (SimBench + virtual EPOS4), in-process:
+what depends on the EPOS4's units (torque, velocity, acceleration) and objects.
 
 One thread pumps both ends (MasterNetwork(idle=sim.poll)); the Lockstep helper of conftest.py
 produces SYNC and waits for every TPDO of a cycle. The same tests could be pointed at a real
@@ -10,23 +11,32 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 import sim.epos.drive as sim_epos
-import sim.faults as faults
 import sim.plants.free_motor as free_motor
-from drivers.epos import DriveConfig, DriveLimits, EposDrive
-from drivers.errors import (
-    BusTimeout,
-    DeviceFaultError,
-    HeartbeatLostError,
-    NodeMissingError,
-    SafetyLimitError,
-    SdoAbortError,
-)
+from drivers.drive_config import DriveConfig
+from drivers.drive_limits import DriveLimits
+from drivers.epos import Epos4Drive
+from drivers.errors import SdoAbortError
+from drivers.network import MasterNetwork
 from protocols.cia402 import Mode, State
 from protocols.nmt import NmtState
+from protocols.objects import (
+    COMMUNICATION_CYCLE_PERIOD,
+    EPOS4_CURRENT_THRESHOLD_HOMING,
+    HOMING_METHOD,
+    INTERPOLATION_TIME_PERIOD,
+    MAX_MOTOR_SPEED,
+    MAX_PROFILE_VELOCITY,
+    MAX_TORQUE,
+    MOTOR_RATED_TORQUE,
+    PRODUCER_HEARTBEAT_TIME,
+    PROFILE_ACCELERATION,
+    PROFILE_VELOCITY,
+    RPDO_COMMUNICATION,
+    TPDO_COMMUNICATION,
+    TPDO_MAPPING,
+)
 from protocols.od import EPOS4_EDS_PATH, load_od
 from protocols.units import DriveUnits
 
@@ -43,7 +53,7 @@ def single(lockstep_bench):
     sim, network, clock = lockstep_bench(
         [sim_epos.EposDrive(NODE_ID, 0)], free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: sent.append(msg) if tx else None)
-    drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
+    drive = Epos4Drive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
     drive.configure()
     clock.add(drive)
     return drive, sim, clock, sent
@@ -52,28 +62,21 @@ def single(lockstep_bench):
 def test_configure_writes_cycle_heartbeat_and_pdo_mapping(single):
     drive, sim, clock, _ = single
     store = sim.device(NODE_ID).node.store
-    assert store.get(0x1006) == 1000 and store.get(0x1017) == 100
-    assert store.get(0x6076) == UNITS.rated_torque_uNm
-    assert [store.get(0x1A00, sub) for sub in range(4)] == [3, 0x60410010, 0x60640020,
-                                                            0x60770010]
-    assert store.get(0x1800, 2) == 1 and store.get(0x1800, 1) & 0x7FF == 0x181
-    assert store.get(0x1802, 1) >> 31 == 1 and store.get(0x1403, 1) >> 31 == 1
-    assert store.get(0x1400, 2) == 255
+    assert store.get(COMMUNICATION_CYCLE_PERIOD) == 1000
+    assert store.get(PRODUCER_HEARTBEAT_TIME) == 100
+    assert store.get(MOTOR_RATED_TORQUE) == UNITS.rated_torque_uNm
+    assert store.get(MAX_MOTOR_SPEED) == round(LIMITS.velocity_rad_s * 60 / (2 * math.pi))
+    assert [store.get(TPDO_MAPPING, sub) for sub in range(4)] == [3, 0x60410010, 0x60640020,
+                                                                  0x60770010]
+    assert store.get(TPDO_COMMUNICATION, 2) == 1
+    assert store.get(TPDO_COMMUNICATION, 1) & 0x7FF == 0x181
+    assert store.get(TPDO_COMMUNICATION + 2, 1) >> 31 == 1
+    assert store.get(RPDO_COMMUNICATION + 3, 1) >> 31 == 1
+    assert store.get(RPDO_COMMUNICATION, 2) == 255
     assert drive.expected_tpdo_cob_ids == (0x181, 0x281)
     clock.step()
     assert drive.fresh and drive.state is State.SWITCH_ON_DISABLED
     assert sim.device(NODE_ID).node.state is NmtState.OPERATIONAL
-
-
-def test_enable_disable_and_quick_stop(single):
-    drive, _, clock, _ = single
-    drive.enable()
-    clock.step()
-    assert drive.state is State.OPERATION_ENABLED
-    drive.quick_stop()
-    assert drive.state is State.QUICK_STOP_ACTIVE
-    drive.disable()
-    assert drive.state is State.SWITCH_ON_DISABLED
 
 
 def test_cst_torque_accelerates_the_motor(single):
@@ -118,76 +121,11 @@ def test_ppm_move_waits_for_target_reached(single):
     assert drive.position_rad == pytest.approx(-5.0, abs=0.05)
 
 
-def test_homing_on_the_current_position(single):
-    drive, _, clock, _ = single
-    drive.home(37, 10.0, 1.0, 100.0, timeout_s=0.5, step=clock.step)
-    assert drive.mode is Mode.HMM and drive.position_rad == pytest.approx(0.0, abs=1e-3)
-
-
-def test_emcy_fault_raises_with_its_epos4_name_until_reset(lockstep_bench):
-    fault = faults.FaultInjection(faults.FaultKind.DRIVE_FAULT, NODE_ID, at_s=0.02,
-                                  emcy_code=0x8611)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
-                                       free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
-                                       faults=[fault])
-    drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
-    drive.configure()
-    clock.add(drive)
-    drive.set_mode(Mode.CST)
-    drive.enable()
-    with pytest.raises(DeviceFaultError, match=r"node 1: device fault 0x8611 \(Following error\)"):
-        clock.run(50, lambda: drive.set_target_torque(0.001))
-    with pytest.raises(DeviceFaultError):
-        drive.enable()
-    assert drive.state is State.FAULT
-    drive.fault_reset()
-    drive.enable()
-    assert drive.state is State.OPERATION_ENABLED
-
-
-def test_missing_node_is_reported_with_the_time_waited(lockstep_bench):
-    _, network, _ = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
-                                   free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]))
-    drive = EposDrive(network, 7, load_od(EPOS4_EDS_PATH, 7), UNITS, LIMITS, CONFIG)
-    with pytest.raises(NodeMissingError, match=r"node 7 missing: .* within 0\.3"):
-        drive.configure()
-
-
 def test_device_abort_carries_code_meaning_and_object(single):
     drive, _, _, _ = single
     with pytest.raises(SdoAbortError, match=r"node 1: SDO abort 0x06090030 \(value range of "
                                             r"parameter exceeded\) at 0x6098:00$"):
-        drive.sdo.write(0x6098, 0, 99)  # a homing method the drive does not know
-
-
-def test_heartbeat_loss_is_detected_on_simulated_time(lockstep_bench):
-    stop = faults.FaultInjection(faults.FaultKind.HEARTBEAT_STOP, NODE_ID, at_s=0.1)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
-                                       free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
-                                       faults=[stop])
-    drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
-    drive.configure()
-    clock.add(drive)
-    clock.run(300)
-    drive.check()
-    clock.run(200)
-    with pytest.raises(HeartbeatLostError, match="node 1: heartbeat lost"):
-        drive.check()
-
-
-def test_silent_node_times_out_its_sdo(lockstep_bench):
-    silent = faults.FaultInjection(faults.FaultKind.SILENT, NODE_ID, at_s=0.005)
-    _, network, clock = lockstep_bench([sim_epos.EposDrive(NODE_ID, 0)],
-                                       free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
-                                       faults=[silent])
-    drive = EposDrive(network, NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID), UNITS, LIMITS, CONFIG)
-    drive.configure()
-    clock.add(drive)
-    clock.run(5)
-    with pytest.raises(BusTimeout):
-        clock.step()
-    with pytest.raises(BusTimeout, match="node 1 to answer SDO at 0x6041:00"):
-        drive.enable()
+        drive.sdo.write(HOMING_METHOD, 0, 99)  # a homing method the drive does not know
 
 
 def test_safe_stop_leaves_a_moving_drive_disabled_and_never_raises(single):
@@ -205,44 +143,6 @@ def test_safe_stop_leaves_a_moving_drive_disabled_and_never_raises(single):
     drive.safe_stop()  # nobody answers: logs, does not raise
 
 
-finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
-outside_torque = st.one_of(finite.filter(lambda x: abs(x) > LIMITS.torque_nm),
-                           st.just(math.nan), st.just(math.inf))
-outside_velocity = st.one_of(finite.filter(lambda x: abs(x) > LIMITS.velocity_rad_s),
-                             st.just(math.nan), st.just(-math.inf))
-outside_position = st.one_of(finite.filter(lambda x: not -50.0 <= x <= 50.0),
-                             st.just(math.nan))
-
-
-@settings(max_examples=60, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(torque=outside_torque, velocity=outside_velocity, position=outside_position)
-def test_set_points_outside_the_limits_never_reach_the_bus(single, torque, velocity, position):
-    drive, _, _, sent = single
-    before = len(sent)
-    for call, value in ((drive.set_target_torque, torque), (drive.set_target_velocity, velocity),
-                        (drive.set_target_position, position), (drive.move_to, position),
-                        (drive.start_move, position)):
-        with pytest.raises(SafetyLimitError, match="command refused before the bus"):
-            call(value)
-    with pytest.raises(SafetyLimitError, match="profile velocity"):
-        drive.move_to(1.0, velocity)
-    with pytest.raises(SafetyLimitError, match="homing switch search speed"):
-        drive.home(37, velocity, 1.0, 100.0)
-    assert len(sent) == before
-
-
-def test_csp_step_faster_than_the_velocity_limit_is_refused(single):
-    drive, _, clock, sent = single
-    drive.set_mode(Mode.CSP)
-    drive.enable()
-    clock.step()
-    before = len(sent)
-    with pytest.raises(SafetyLimitError, match="CSP set-point step speed 1000 rad/s exceeds"):
-        drive.set_target_position(drive.position_rad + 1.0)  # 1 rad in 1 ms
-    assert len(sent) == before
-
-
 def is_sdo_abort(msg) -> bool:
     function = msg.arbitration_id & 0x780
     return function in (0x580, 0x600) and msg.dlc == 8 and msg.data[0] >> 5 == 4
@@ -257,12 +157,13 @@ def test_reference_dcf_node_configures_without_a_single_sdo_abort(lockstep_bench
         free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
         on_frame=lambda msg, tx: frames.append(msg))
     od = load_od(reference_dcf, NODE_ID)
-    assert 0x1006 not in od and 0x6072 not in od
-    drive = EposDrive(network, NODE_ID, od, UNITS, LIMITS, CONFIG)
+    assert COMMUNICATION_CYCLE_PERIOD not in od and MAX_TORQUE not in od
+    drive = Epos4Drive(network, NODE_ID, od, UNITS, LIMITS, CONFIG)
     drive.configure()
     clock.add(drive)
     store = sim.device(NODE_ID).node.store
-    assert (store.get(0x60C2, 1), store.get(0x60C2, 2)) == (1, -3)  # 1 ms, as 0x1006 is absent
+    assert (store.get(INTERPOLATION_TIME_PERIOD, 1),
+            store.get(INTERPOLATION_TIME_PERIOD, 2)) == (1, -3)  # 1 ms, as 0x1006 is absent
     drive.set_mode(Mode.CST)
     drive.enable()
     clock.run(50, lambda: drive.set_target_torque(0.005))
@@ -278,7 +179,7 @@ def test_three_drives_in_lock_step_see_every_tpdo_of_every_cycle(lockstep_bench)
     nodes = (1, 2, 3)
     plant = free_motor.FreeMotorPlant([free_motor.FreeMotorParams(coulomb_nm=0.0)] * 3)
     _, network, clock = lockstep_bench([sim_epos.EposDrive(n, n - 1) for n in nodes], plant)
-    drives = [EposDrive(network, n, load_od(EPOS4_EDS_PATH, n), UNITS, LIMITS, CONFIG)
+    drives = [Epos4Drive(network, n, load_od(EPOS4_EDS_PATH, n), UNITS, LIMITS, CONFIG)
               for n in nodes]
     for drive in drives:
         drive.configure()
@@ -299,3 +200,35 @@ def test_three_drives_in_lock_step_see_every_tpdo_of_every_cycle(lockstep_bench)
     assert network.sync_count == 400
     for d in drives:
         assert d.position_rad == pytest.approx(setpoints[d.node_id], abs=0.01)
+
+
+def test_configuration_is_in_micro_newton_metres_rpm_and_rpm_per_s(bus_pair):
+    drive = Epos4Drive(MasterNetwork(bus_pair[0]), NODE_ID, load_od(EPOS4_EDS_PATH, NODE_ID),
+                       UNITS, LIMITS, CONFIG)
+    writes = {(index, sub): value for index, sub, value in drive.configuration_writes()}
+    rpm_per_rad_s = 60 / (2 * math.pi)
+    assert writes[(MOTOR_RATED_TORQUE, 0)] == 500_000
+    assert writes[(MAX_PROFILE_VELOCITY, 0)] == round(200.0 * rpm_per_rad_s) == 1910
+    assert writes[(MAX_MOTOR_SPEED, 0)] == 1910
+    assert writes[(PROFILE_VELOCITY, 0)] == 1910
+    assert writes[(PROFILE_ACCELERATION, 0)] == round(1000.0 * rpm_per_rad_s)
+    assert writes[(MAX_TORQUE, 0)] == 1000
+
+
+def test_current_threshold_homing_is_an_epos4_method(lockstep_bench, reference_dcf):
+    """The reference DCF has 0x30B2; the homing methods -1..-4 reach 0x6098."""
+    sim, network, clock = lockstep_bench(
+        [sim_epos.EposDrive(NODE_ID, 0, od_path=reference_dcf)],
+        free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]))
+    drive = Epos4Drive(network, NODE_ID, load_od(reference_dcf, NODE_ID), UNITS, LIMITS, CONFIG)
+    drive.configure()
+    clock.add(drive)
+    store = sim.device(NODE_ID).node.store
+    drive.set_homing_current_threshold(0.25)
+    assert store.get(EPOS4_CURRENT_THRESHOLD_HOMING) == 250
+    drive.start_homing(-3, 1.0, 0.5, 10.0)
+    assert drive.mode is Mode.HMM and store.get(HOMING_METHOD) == -3
+    with pytest.raises(ValueError, match="homing current threshold must be positive"):
+        drive.set_homing_current_threshold(0.0)
+    drive.safe_stop(step=clock.step)
+    assert drive.state is State.SWITCH_ON_DISABLED

@@ -6,12 +6,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from protocols.units import DriveUnits
+from protocols.units import DriveUnits, RatedTorqueUnit, VelocityUnit
 
 # Reference DCF: 0x6076 = 512871 (micro-N m) for its 0.51 N m motor, 0x3000:05 = 3200 increments.
 EPOS4 = DriveUnits(increments_per_rev=3200, rated_torque_uNm=512871)
-SLIDER = DriveUnits(increments_per_rev=2048, rated_torque_uNm=100000, gear_ratio=4.0,
-                    mm_per_rev=40.0)
 
 
 def test_rated_torque_is_micro_newton_metre() -> None:
@@ -35,13 +33,21 @@ def test_velocity_in_rpm_and_acceleration_in_rpm_per_s() -> None:
     assert EPOS4.rpm_s_to_rad_s2(600) == pytest.approx(20 * math.pi)
 
 
-def test_linear_axis_goes_through_gear_and_lead() -> None:
-    # 40 mm per output rev, 4 motor revs per output rev: 10 mm per motor rev, 2048 counts.
-    assert SLIDER.m_to_increments(0.010) == 2048
-    assert SLIDER.increments_to_m(-4096) == pytest.approx(-0.020)
-    assert SLIDER.motor_rad_per_m == pytest.approx(2 * math.pi * 100)
-    with pytest.raises(ValueError, match="rotary axis"):
-        EPOS4.m_to_increments(0.01)
+def test_rated_torque_in_the_unit_of_the_drive() -> None:
+    assert EPOS4.rated_torque_value(RatedTorqueUnit.MICRO_NM) == 512871
+    assert EPOS4.rated_torque_value(RatedTorqueUnit.MILLI_NM) == 513
+
+
+def test_velocity_in_increments_per_s_as_cia402_has_it() -> None:
+    scale = EPOS4.velocity_scale(VelocityUnit.INCREMENTS_PER_S)
+    assert scale.to_device(2 * math.pi) == 3200
+    assert scale.to_rad_s(-1600) == pytest.approx(-math.pi)
+    assert scale.acceleration_to_device(4 * math.pi, 0x6083) == 6400
+    assert scale.acceleration_to_rad_s2(3200) == pytest.approx(2 * math.pi)
+    with pytest.raises(ValueError, match=r"0x6081 profile velocity: .* increments/s outside"):
+        scale.to_device(-1.0, 0x6081)
+    rpm = EPOS4.velocity_scale(VelocityUnit.RPM)
+    assert rpm.to_device(2 * math.pi) == EPOS4.rad_s_to_rpm(2 * math.pi) == 60
 
 
 @pytest.mark.parametrize(
@@ -67,8 +73,6 @@ def test_out_of_range_values_name_the_object(call, message: str) -> None:
     [
         {"increments_per_rev": 0, "rated_torque_uNm": 1},
         {"increments_per_rev": 1, "rated_torque_uNm": 0},
-        {"increments_per_rev": 1, "rated_torque_uNm": 1, "gear_ratio": 0.0},
-        {"increments_per_rev": 1, "rated_torque_uNm": 1, "mm_per_rev": -1.0},
     ],
 )
 def test_scale_factors_must_be_positive(kwargs: dict) -> None:
@@ -76,14 +80,12 @@ def test_scale_factors_must_be_positive(kwargs: dict) -> None:
         DriveUnits(**kwargs)
 
 
-units = st.builds(DriveUnits, st.integers(1, 1 << 20), st.integers(1000, 10**8),
-                  st.floats(0.01, 1000), st.floats(0.1, 1000))
+units = st.builds(DriveUnits, st.integers(1, 1 << 20), st.integers(1000, 10**8))
 
 
 @given(units, st.integers(-(2**31), 2**31 - 1))
 def test_increments_round_trip(u: DriveUnits, increments: int) -> None:
     assert u.rad_to_increments(u.increments_to_rad(increments)) == increments
-    assert u.m_to_increments(u.increments_to_m(increments)) == increments
 
 
 @given(units, st.integers(-(2**31), 2**31 - 1))

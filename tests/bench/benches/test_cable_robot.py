@@ -37,6 +37,7 @@ from sim.plants.cable.tracker_source import SimulatedTracker
 
 PARK_MM = np.array([211.0, 202.0, 175.0, 180.0, 180.0, 180.0])  # planner order
 TRAVEL_MM = (40.0, 320.0)
+TRAVEL_M = (0.040, 0.320)
 NOMINAL = CableRobotParams()
 
 
@@ -51,7 +52,7 @@ def test_shipped_config_has_six_sliders_the_force_sensor_and_a_true_robot_off_no
     assert definition is BENCH and definition.sim_sources is not None
     sliders = {name: node for name, node in config.nodes.items() if node.kind == "slider"}
     assert [sliders[name].node_id for name in SLIDER_NODES] == [1, 3, 5, 2, 4, 6]
-    assert all(node.travel_mm == TRAVEL_MM for node in sliders.values())
+    assert all(node.travel_m == TRAVEL_M for node in sliders.values())
     assert config.nodes["force_sensor"].node_id == 10
     assert config.nodes["force_sensor"].sensor == "cable_force_n"
     robot = config.plant.robot.to_model()
@@ -203,8 +204,8 @@ def commands_on_the_bus(bench: LiveBench) -> np.ndarray:
         elif msg.arbitration_id in by_cob:
             k, slider = by_cob[msg.arbitration_id]
             _, _, increments = slider.rpdos[0].unpack(bytes(msg.data))
-            targets[k] = (slider.slider_limits.zero_mm
-                          + slider.units.increments_to_rad(increments) / slider.rad_per_mm)
+            targets[k] = slider.geometry.position_m(
+                slider.drive.units.increments_to_rad(increments)) * 1e3
     commands = np.array(rows).reshape(-1, 6)
     return commands[~np.isnan(commands).any(axis=1)]
 
