@@ -137,7 +137,8 @@ class DriveCheck(Procedure):
         for drive in ctx.drives.values():
             drive.set_mode(Mode.CST)
         push_cycles = max(3, round(p.cst_push_s / ctx.cycle_period_s))
-        times, velocities = [], {name: [] for name in ctx.drives}
+        times: list[float] = []
+        velocities: dict[str, list[float]] = {name: [] for name in ctx.drives}
         torques = dict.fromkeys(ctx.drives, p.cst_torque_nm)
         for k in range(push_cycles):
             for drive in ctx.drives.values():

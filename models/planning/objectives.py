@@ -22,7 +22,9 @@ Array = NDArray[np.float64]
 class Objective(Protocol):
     """A stiffness criterion C(K): its reported value and a smooth cost to minimise."""
 
-    name: str
+    @property
+    def name(self) -> str:
+        """The criterion's name in reports (e.g. "isotropy")."""
 
     def value(self, k: ArrayLike) -> Array:
         """The paper's measure of K (..., 2, 2) in N/m."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 from numpy.typing import NDArray
@@ -39,7 +40,7 @@ class ConfigurationView:
     measured_pose_m: Array | None = None
 
 
-def _ellipse(ax: object, centre_mm: Array, k_n_per_m: Array, *, color: str, style: str,
+def _ellipse(ax: Axes, centre_mm: Array, k_n_per_m: Array, *, color: str, style: str,
              arrows: bool) -> None:
     """Stiffness ellipse of K at centre (mm), to scale; principal-axis arrows if asked."""
     lam, vec = np.linalg.eigh(k_n_per_m)
@@ -54,7 +55,7 @@ def _ellipse(ax: object, centre_mm: Array, k_n_per_m: Array, *, color: str, styl
                      length_includes_head=True, head_width=14.0)
 
 
-def draw_configuration(ax: object, params: CableRobotParams, view: ConfigurationView) -> None:
+def draw_configuration(ax: Axes, params: CableRobotParams, view: ConfigurationView) -> None:
     """Frame, sliders, cables and stiffness ellipses of one configuration on `ax` (mm)."""
     v = vertices(params) * 1e3
     t = rail_directions(params)
@@ -97,10 +98,17 @@ def configurations(params: CableRobotParams, views: Sequence[ConfigurationView],
 class SliderPlan(Protocol):
     """What the trajectory plot reads of a planning.trajectory.SliderTrajectory."""
 
-    kind: str
-    times_s: Array
-    l1_m: Array
-    l2_m: Array
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def times_s(self) -> Array: ...
+
+    @property
+    def l1_m(self) -> Array: ...
+
+    @property
+    def l2_m(self) -> Array: ...
 
 
 def slider_trajectories(plans: Sequence[SliderPlan]) -> Figure:
@@ -163,18 +171,30 @@ def tracked_circles(runs: Sequence[TrackedRun]) -> Figure:
 class CalibrationPoint(Protocol):
     """What the calibration plot reads of a spring_calibration.CalibrationStep."""
 
-    cable: int
-    direction: str
-    length_mm: float
-    force_n: float
+    @property
+    def cable(self) -> int: ...
+
+    @property
+    def direction(self) -> str: ...
+
+    @property
+    def length_mm(self) -> float: ...
+
+    @property
+    def force_n(self) -> float: ...
 
 
 class LineOfSpring(Protocol):
     """What the calibration plot reads of a spring_fit.SpringFit."""
 
-    cable: int
-    spring_rate_n_per_mm: float
-    rest_length_mm: float
+    @property
+    def cable(self) -> int: ...
+
+    @property
+    def spring_rate_n_per_mm(self) -> float: ...
+
+    @property
+    def rest_length_mm(self) -> float: ...
 
 
 def calibration_fits(points: Sequence[CalibrationPoint],

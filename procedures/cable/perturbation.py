@@ -41,7 +41,8 @@ def fit_stiffness(forces_n: ArrayLike, poses_m: ArrayLike) -> StiffnessFit:
     k = np.linalg.inv(compliance)
     k = 0.5 * (k + k.T)
     residual = x - design @ coefficients
-    return StiffnessFit(k, np.linalg.eigvalsh(k), coefficients[2],
+    eigenvalues = np.asarray(np.linalg.eigvalsh(k), dtype=np.float64)
+    return StiffnessFit(k, eigenvalues, coefficients[2],
                         float(np.sqrt(np.mean(np.sum(residual**2, axis=1)))), len(f))
 
 

@@ -203,8 +203,11 @@ def analyse(sweeps: Sequence[Sweep], params: ActuatorParameters, schedule: Sweep
     presets = []
     for preset in sorted({s.preset_rad for s in sweeps}):
         own = tuple(f for f in filtered if f.preset_rad == preset)
-        unloaded, ci95 = fit.propagate(
-            nominal, lambda m, _damping, p=preset: float(vsa.stiffness_at(m, p)))
+        def unloaded_stiffness(model: vsa.VsaParams, _damping: float,
+                               preset_rad: float = preset) -> float:
+            return float(vsa.stiffness_at(model, preset_rad))
+
+        unloaded, ci95 = fit.propagate(nominal, unloaded_stiffness)
         presets.append(PresetResult(
             preset, unloaded, ci95, local_stiffness(own, 0.0, schedule.zero_window_nm),
             torques, vsa.stiffness_at(fitted, preset, torques),

@@ -57,8 +57,8 @@ def stiffness_range_figure(result: DeformationResult, nominal: vsa.VsaParams) ->
                   ms=3)
     top = vsa.max_link_torque(nominal, result.preset_max_rad)
     torque = np.linspace(-top, top, 101)
-    for n, preset in enumerate((0.0, result.preset_max_rad)):
-        axes.plot(torque, vsa.stiffness_at(nominal, preset, torque), "k--", lw=1.0,
+    for n, preset_rad in enumerate((0.0, result.preset_max_rad)):
+        axes.plot(torque, vsa.stiffness_at(nominal, preset_rad, torque), "k--", lw=1.0,
                   label="nominal model range" if n == 0 else None)
     axes.set_yscale("log")
     axes.set_xlabel("load torque on the link (N m)")

@@ -14,13 +14,15 @@ from typing import Literal
 from pydantic import Field
 
 from models import vsa
+from models.springs import SpringElement
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import VsaActuator
 from procedures.vsa.dynamics import GaussianFilter, LinkLoadModel
 
 _LOAD = vsa.LinkLoad()
-_NOMINAL_SPRINGS = {"four_bar": (vsa.FOUR_BAR_SPRING, vsa.VsaParams().preset_max_rad),
-                    "sinh": (vsa.SINH_SPRING, vsa.SINH_PRESET_MAX_RAD)}
+_NOMINAL_SPRINGS: dict[str, tuple[SpringElement, float]] = {
+    "four_bar": (vsa.FOUR_BAR_SPRING, vsa.VsaParams().preset_max_rad),
+    "sinh": (vsa.SINH_SPRING, vsa.SINH_PRESET_MAX_RAD)}
 
 
 class ActuatorParameters(ProcedureParameters):

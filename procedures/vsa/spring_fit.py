@@ -28,6 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import stats
 from scipy.optimize import least_squares
 
@@ -78,8 +79,8 @@ class SpringFit:
         """The fitted value of parameter `name`."""
         return self.values[self.names.index(name)]
 
-    def model(self, nominal: vsa.VsaParams, values: Sequence[float] | None = None
-              ) -> vsa.VsaParams:
+    def model(self, nominal: vsa.VsaParams,
+              values: Sequence[float] | NDArray[np.float64] | None = None) -> vsa.VsaParams:
         """The nominal actuator with the fitted springs (or those of `values`, by `names`)."""
         count = len(PARAMETERS[self.spring_kind])
         chosen = self.values if values is None else values
