@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal, Self, TextIO
 
@@ -21,11 +21,15 @@ from pydantic import Field, model_validator
 
 from bench.config import ConfigError, NodeSection, RunConfig
 from drivers.canopen_node import NodeConfig
+from drivers.drive_config import DriveConfig
+from drivers.drive_limits import DriveLimits
 from drivers.encoder import Encoder
-from drivers.epos import DriveConfig, DriveLimits, EposDrive
+from drivers.epos import Epos4Drive
 from drivers.force_sensor import ForceSensor
+from drivers.interfaces import Drive
 from drivers.network import MasterNetwork
-from drivers.slider import SliderAxis, SliderLimits
+from drivers.slider import SliderAxis
+from drivers.slider_limits import SliderGeometry, SliderLimits
 from procedures.base import NodeRole
 from protocols.busload import check_schedule, cycle_load
 from protocols.od import (
@@ -74,11 +78,12 @@ class NodeBase(NodeSection):
                                  f"{type(error).__name__} {first_line}".rstrip()) from None
         return self
 
-    def communication(self, cycle_period_s: float) -> dict[str, float]:
-        """Keyword arguments of drivers.canopen_node.NodeConfig (and DriveConfig)."""
-        return {"cycle_period_s": cycle_period_s, "heartbeat_period_s": self.heartbeat_period_s,
-                "heartbeat_timeout_s": self.heartbeat_timeout_s,
-                "boot_timeout_s": self.boot_timeout_s, "sdo_timeout_s": self.sdo_timeout_s}
+    def node_config(self, cycle_period_s: float) -> NodeConfig:
+        """The drivers' communication settings of this node."""
+        return NodeConfig(cycle_period_s=cycle_period_s,
+                          heartbeat_period_s=self.heartbeat_period_s,
+                          heartbeat_timeout_s=self.heartbeat_timeout_s,
+                          boot_timeout_s=self.boot_timeout_s, sdo_timeout_s=self.sdo_timeout_s)
 
     def od(self, default: Path) -> Any:
         """The node's object dictionary (its od_file, else `default`)."""
@@ -98,7 +103,7 @@ class DriveNodeBase(NodeBase):
 
     def drive_config(self, cycle_period_s: float) -> DriveConfig:
         """The drivers' DriveConfig of this node."""
-        return DriveConfig(**self.communication(cycle_period_s),
+        return DriveConfig(**asdict(self.node_config(cycle_period_s)),
                            following_error_window_rad=self.following_error_window_rad)
 
 
@@ -118,22 +123,22 @@ class EposNodeConfig(DriveNodeBase):
 
 
 class SliderNodeConfig(DriveNodeBase):
-    """[nodes.NAME] kind "slider": an EPOS4 moving a slider along a rail (mm)."""
+    """[nodes.NAME] kind "slider": an EPOS4 moving a slider along a rail (m)."""
 
     kind: Literal["slider"]
     gear_ratio: float = Field(1.0, gt=0)
     """Motor revolutions per output (spindle, pulley) revolution."""
-    mm_per_rev: float = Field(gt=0)
-    """Slider travel per output revolution (mm)."""
-    travel_mm: tuple[float, float]
-    max_speed_mm_s: float = Field(gt=0)
-    zero_mm: float = 0.0
-    """Slider position at which the drive reads 0 increments."""
+    lead_m_per_rev: float = Field(gt=0)
+    """Slider travel per output revolution (m)."""
+    travel_m: tuple[float, float]
+    max_speed_m_s: float = Field(gt=0)
+    zero_m: float = 0.0
+    """Slider position at which the drive reads 0 increments (m)."""
 
     @model_validator(mode="after")
     def _travel_ordered(self) -> Self:
-        if not self.travel_mm[0] < self.travel_mm[1]:
-            raise ValueError(f"travel_mm {self.travel_mm}: need min < max")
+        if not self.travel_m[0] < self.travel_m[1]:
+            raise ValueError(f"travel_m {self.travel_m}: need min < max")
         return self
 
 
@@ -161,20 +166,21 @@ class ForceSensorNodeConfig(NodeBase):
     """Process value INTEGER32 with decimal digits (True) or REAL32."""
 
 
-def _epos(network: MasterNetwork, node: EposNodeConfig, cycle_period_s: float) -> EposDrive:
+def _epos(network: MasterNetwork, node: EposNodeConfig, cycle_period_s: float) -> Epos4Drive:
     units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm)
     limits = DriveLimits(node.position_limits_rad, node.max_velocity_rad_s, node.max_torque_nm)
-    return EposDrive(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
-                     node.drive_config(cycle_period_s))
+    return Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
+                      node.drive_config(cycle_period_s))
 
 
 def _slider(network: MasterNetwork, node: SliderNodeConfig, cycle_period_s: float
             ) -> SliderAxis:
-    units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm, node.gear_ratio,
-                       node.mm_per_rev)
-    limits = SliderLimits(node.travel_mm, node.max_speed_mm_s, node.max_torque_nm, node.zero_mm)
-    return SliderAxis(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
-                      node.drive_config(cycle_period_s))
+    units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm)
+    geometry = SliderGeometry(node.lead_m_per_rev, node.gear_ratio, node.zero_m)
+    limits = SliderLimits(node.travel_m, node.max_speed_m_s, node.max_torque_nm)
+    drive = Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), units,
+                       limits.drive_limits(geometry), node.drive_config(cycle_period_s))
+    return SliderAxis(drive, geometry, limits)
 
 
 def _encoder(network: MasterNetwork, node: EncoderNodeConfig, cycle_period_s: float
@@ -182,14 +188,14 @@ def _encoder(network: MasterNetwork, node: EncoderNodeConfig, cycle_period_s: fl
     od = encoder_dictionary(node.node_id, signed=node.signed,
                             od_path=node.od_file or ENCODER_EDS_PATH)
     return Encoder(network, node.node_id, od, node.counts_per_rev,
-                   node.gear_ratio, NodeConfig(**node.communication(cycle_period_s)))
+                   node.gear_ratio, node.node_config(cycle_period_s))
 
 
 def _force_sensor(network: MasterNetwork, node: ForceSensorNodeConfig, cycle_period_s: float
                   ) -> ForceSensor:
     od = force_sensor_dictionary(node.node_id, integer=node.integer,
                                  od_path=node.od_file or FORCE_SENSOR_EDS_PATH)
-    return ForceSensor(network, node.node_id, od, NodeConfig(**node.communication(cycle_period_s)))
+    return ForceSensor(network, node.node_id, od, node.node_config(cycle_period_s))
 
 
 @dataclass(frozen=True)
@@ -240,7 +246,7 @@ def _force_sensor_device(name: str, node: ForceSensorNodeConfig, hardware: Simul
                            od_path=node.od_file or FORCE_SENSOR_EDS_PATH, integer=node.integer)
 
 
-def _drive_frames(drive: EposDrive) -> list[int]:
+def _drive_frames(drive: Drive) -> list[int]:
     """Every TPDO and the largest RPDO: a drive sends one RPDO per cycle, by mode."""
     return [*(layout.size for layout in drive.tpdos), max(layout.size for layout in drive.rpdos)]
 
