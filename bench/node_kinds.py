@@ -21,6 +21,7 @@ from pydantic import Field, model_validator
 
 from bench.config import ConfigError, NodeSection, RunConfig
 from drivers.canopen_node import NodeConfig
+from drivers.cia402 import Cia402Drive
 from drivers.drive_config import DriveConfig
 from drivers.drive_limits import DriveLimits
 from drivers.encoder import Encoder
@@ -32,7 +33,9 @@ from drivers.slider import SliderAxis
 from drivers.slider_limits import SliderGeometry, SliderLimits
 from procedures.base import NodeRole
 from protocols.busload import check_schedule, cycle_load
+from protocols.objects import MAX_PROFILE_VELOCITY, MAX_TORQUE, SOFTWARE_POSITION_LIMIT
 from protocols.od import (
+    CIA402_EDS_PATH,
     ENCODER_EDS_PATH,
     EPOS4_EDS_PATH,
     FORCE_SENSOR_EDS_PATH,
@@ -40,7 +43,8 @@ from protocols.od import (
     force_sensor_dictionary,
     load_od,
 )
-from protocols.units import DriveUnits
+from protocols.units import DriveUnits, VelocityUnit
+from sim.cia402.drive import VirtualCia402Drive
 from sim.epos.drive import VirtualEpos4
 from sim.plant import Plant
 from sim.sensors import EncoderNode, ForceSensorNode
@@ -91,12 +95,13 @@ class NodeBase(NodeSection):
 
 
 class DriveNodeBase(NodeBase):
-    """An EPOS4 drive: motor encoder and rated torque as the device needs them."""
+    """A CiA 402 drive: motor encoder, rated torque and torque limit (motor shaft, SI)."""
 
     increments_per_rev: int = Field(gt=0)
     """Encoder quadrature counts per motor revolution."""
-    rated_torque_micro_nm: int = Field(gt=0)
-    """Motor rated torque 0x6076 (micro-N m, as the EPOS4 stores it)."""
+    rated_torque_nm: float = Field(gt=0)
+    """Motor rated torque (0x6076, which the drivers write in the drive's own unit); target
+    and actual torque are per-mille of it."""
     max_torque_nm: float = Field(gt=0)
     following_error_window_rad: float | None = Field(None, gt=0)
     """Device following-error window 0x6065 (motor shaft); None keeps the device's."""
@@ -107,10 +112,19 @@ class DriveNodeBase(NodeBase):
                            following_error_window_rad=self.following_error_window_rad)
 
 
-class EposNodeConfig(DriveNodeBase):
-    """[nodes.NAME] kind "epos4": an EPOS4 on a motor shaft (SI, motor side)."""
+    def units(self) -> DriveUnits:
+        """The drivers' scale factors of this drive."""
+        return DriveUnits(self.increments_per_rev, round(self.rated_torque_nm * 1e6))
 
-    kind: Literal["epos4"]
+    @model_validator(mode="after")
+    def _torque_limit_fits_the_drive(self) -> Self:
+        self.units().nm_to_permille(self.max_torque_nm, MAX_TORQUE)  # ValueError names it
+        return self
+
+
+class RotaryNodeConfig(DriveNodeBase):
+    """A drive on a motor shaft: position range and speed limit (rad, rad/s)."""
+
     position_limits_rad: tuple[float, float] = (-100.0, 100.0)
     max_velocity_rad_s: float = Field(gt=0)
 
@@ -120,6 +134,32 @@ class EposNodeConfig(DriveNodeBase):
         if not (math.isfinite(low) and math.isfinite(high) and low < high):
             raise ValueError(f"position_limits_rad {low}..{high}: need finite min < max")
         return self
+
+    @model_validator(mode="after")
+    def _limits_fit_the_drive(self) -> Self:
+        units = self.units()  # each conversion's ValueError names the object and its range
+        for position_rad in self.position_limits_rad:
+            units.rad_to_increments(position_rad, SOFTWARE_POSITION_LIMIT)
+        units.velocity_scale(VelocityUnit.RPM).to_device(self.max_velocity_rad_s,
+                                                         MAX_PROFILE_VELOCITY)
+        return self
+
+    def limits(self) -> DriveLimits:
+        """The drivers' safety limits of this drive."""
+        return DriveLimits(self.position_limits_rad, self.max_velocity_rad_s, self.max_torque_nm)
+
+
+class EposNodeConfig(RotaryNodeConfig):
+    """[nodes.NAME] kind "epos4": a maxon EPOS4 on a motor shaft (SI, motor side)."""
+
+    kind: Literal["epos4"]
+
+
+class Cia402NodeConfig(RotaryNodeConfig):
+    """[nodes.NAME] kind "cia402": a CiA 402 servo drive without vendor quirks (0x6076 in
+    mN m, velocities in rpm) on a motor shaft (SI, motor side)."""
+
+    kind: Literal["cia402"]
 
 
 class SliderNodeConfig(DriveNodeBase):
@@ -167,18 +207,21 @@ class ForceSensorNodeConfig(NodeBase):
 
 
 def _epos(network: MasterNetwork, node: EposNodeConfig, cycle_period_s: float) -> Epos4Drive:
-    units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm)
-    limits = DriveLimits(node.position_limits_rad, node.max_velocity_rad_s, node.max_torque_nm)
-    return Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), units, limits,
-                      node.drive_config(cycle_period_s))
+    return Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), node.units(),
+                      node.limits(), node.drive_config(cycle_period_s))
+
+
+def _cia402(network: MasterNetwork, node: Cia402NodeConfig, cycle_period_s: float
+            ) -> Cia402Drive:
+    return Cia402Drive(network, node.node_id, node.od(CIA402_EDS_PATH), node.units(),
+                       node.limits(), node.drive_config(cycle_period_s))
 
 
 def _slider(network: MasterNetwork, node: SliderNodeConfig, cycle_period_s: float
             ) -> SliderAxis:
-    units = DriveUnits(node.increments_per_rev, node.rated_torque_micro_nm)
     geometry = SliderGeometry(node.lead_m_per_rev, node.gear_ratio, node.zero_m)
     limits = SliderLimits(node.travel_m, node.max_speed_m_s, node.max_torque_nm)
-    drive = Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), units,
+    drive = Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), node.units(),
                        limits.drive_limits(geometry), node.drive_config(cycle_period_s))
     return SliderAxis(drive, geometry, limits)
 
@@ -228,8 +271,17 @@ def _epos_device(name: str, node: EposNodeConfig | SliderNodeConfig,
     axis = hardware.axis(name)
     return VirtualEpos4(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
                         increments_per_rev=node.increments_per_rev,
-                        rated_torque_uNm=node.rated_torque_micro_nm,
+                        rated_torque_uNm=node.units().rated_torque_uNm,
                         nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis))
+
+
+def _cia402_device(name: str, node: Cia402NodeConfig, hardware: SimulatedHardware
+                   ) -> VirtualDevice:
+    axis = hardware.axis(name)
+    return VirtualCia402Drive(node.node_id, name, od_path=node.od_file or CIA402_EDS_PATH,
+                              increments_per_rev=node.increments_per_rev,
+                              rated_torque_nm=node.rated_torque_nm,
+                              nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis))
 
 
 def _encoder_device(name: str, node: EncoderNodeConfig, hardware: SimulatedHardware
@@ -280,6 +332,8 @@ class NodeKind:
 NODE_KINDS: dict[str, NodeKind] = {
     "epos4": NodeKind(EposNodeConfig, _epos, _epos_device, _drive_frames,
                       frozenset({NodeRole.DRIVE})),
+    "cia402": NodeKind(Cia402NodeConfig, _cia402, _cia402_device, _drive_frames,
+                       frozenset({NodeRole.DRIVE})),
     "slider": NodeKind(SliderNodeConfig, _slider, _epos_device, _drive_frames,
                        frozenset({NodeRole.DRIVE, NodeRole.SLIDER})),
     "encoder": NodeKind(EncoderNodeConfig, _encoder, _encoder_device, _sensor_frames,

@@ -98,8 +98,10 @@ class Cia402Drive(CanopenNode):
 
     rated_torque_unit: ClassVar[RatedTorqueUnit] = RatedTorqueUnit.MILLI_NM
     """Unit of 0x6076 motor rated torque on this kind of drive."""
-    velocity_unit: ClassVar[VelocityUnit] = VelocityUnit.INCREMENTS_PER_S
-    """Unit of the velocity objects (accelerations: the same per second)."""
+    velocity_unit: ClassVar[VelocityUnit] = VelocityUnit.RPM
+    """Unit of the velocity objects (accelerations: the same per second): rpm of the motor
+    shaft, the CiA 402 default of 0x60A9 SI unit velocity; a drive whose factor group says
+    otherwise is a subclass that sets it."""
     homing_methods: ClassVar[frozenset[int]] = CIA402_HOMING_METHODS
     """Homing methods 0x6098 this kind of drive accepts."""
     config: DriveConfig

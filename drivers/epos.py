@@ -16,7 +16,7 @@ from typing import ClassVar
 from drivers.cia402 import CIA402_HOMING_METHODS, Cia402Drive
 from drivers.drive_config import SdoWrite
 from protocols.objects import EPOS4_CURRENT_THRESHOLD_HOMING, MAX_MOTOR_SPEED
-from protocols.units import RatedTorqueUnit, VelocityUnit
+from protocols.units import RatedTorqueUnit
 
 CURRENT_THRESHOLD_HOMING_METHODS = frozenset((-1, -2, -3, -4))
 """EPOS4 homing on a hard stop: the motor current reaching 0x30B2 marks the stop."""
@@ -26,7 +26,6 @@ class Epos4Drive(Cia402Drive):
     """One EPOS4 axis on the master side (see Cia402Drive for the API, SI of the motor shaft)."""
 
     rated_torque_unit: ClassVar[RatedTorqueUnit] = RatedTorqueUnit.MICRO_NM
-    velocity_unit: ClassVar[VelocityUnit] = VelocityUnit.RPM
     homing_methods: ClassVar[frozenset[int]] = (CIA402_HOMING_METHODS
                                                 | CURRENT_THRESHOLD_HOMING_METHODS)
 

@@ -1,10 +1,9 @@
-"""Cia402Drive: the vendor-neutral drive, end to end against the simulated EPOS4 where the two
-agree (state machine, faults, timeouts, limits, homing on the spot), and its own device units.
+"""Cia402Drive: the vendor-neutral drive, end to end (state machine, faults, timeouts,
+limits, homing, motion) and its own device units.
 
-Each end-to-end test runs the plain CiA 402 drive and the Epos4Drive on the same simulated
-EPOS4. The plain drive tells the device its rated torque in mN m and velocities in
-increments/s, which an EPOS4 reads as micro-N m and rpm, so nothing here depends on the
-torque or velocity scale (no motion under torque, see test_epos.py for that).
+Each end-to-end test runs both drivers, each against its own simulated device: the plain
+CiA 402 drive on the plain simulated CiA 402 drive (sim.cia402, its EDS with 0x6076 in mN m),
+the Epos4Drive on the simulated EPOS4.
 """
 
 from __future__ import annotations
@@ -15,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import sim.cia402.drive as sim_cia402
 import sim.epos.drive as sim_epos
 import sim.faults as faults
 import sim.plants.free_motor as free_motor
@@ -46,27 +46,26 @@ from protocols.objects import (
     TPDO_COMMUNICATION,
     TPDO_MAPPING,
 )
-from protocols.od import EPOS4_EDS_PATH, load_od
+from protocols.od import CIA402_EDS_PATH, EPOS4_EDS_PATH, load_od
 from protocols.units import DriveUnits
 
 NODE_ID = 1
 UNITS = DriveUnits(increments_per_rev=4096, rated_torque_uNm=500_000)
-LIMITS = {Epos4Drive: DriveLimits(position_rad=(-50.0, 50.0), velocity_rad_s=200.0,
-                                  torque_nm=0.5),
-          # 50 rad/s in increments/s fits the EPOS4 dictionary's 0x607F limit of 50000
-          Cia402Drive: DriveLimits(position_rad=(-50.0, 50.0), velocity_rad_s=50.0,
-                                   torque_nm=0.5)}
+LIMITS = DriveLimits(position_rad=(-50.0, 50.0), velocity_rad_s=200.0, torque_nm=0.5)
+DEVICES = {Cia402Drive: (sim_cia402.VirtualCia402Drive, CIA402_EDS_PATH),
+           Epos4Drive: (sim_epos.VirtualEpos4, EPOS4_EDS_PATH)}
+"""Driver class -> (its simulated device class, the EDS both load)."""
 CONFIG = DriveConfig(boot_timeout_s=0.3, sdo_timeout_s=0.1)
 KINDS = pytest.mark.parametrize("kind", [Cia402Drive, Epos4Drive], ids=["cia402", "epos4"])
 
 
 def make_drive(kind: type[Cia402Drive], network: MasterNetwork, node_id: int = NODE_ID
                ) -> Cia402Drive:
-    return kind(network, node_id, load_od(EPOS4_EDS_PATH, node_id), UNITS, LIMITS[kind], CONFIG)
+    return kind(network, node_id, load_od(DEVICES[kind][1], node_id), UNITS, LIMITS, CONFIG)
 
 
-def free_motor_bench(lockstep_bench, *, on_frame=None, fault=None):
-    return lockstep_bench([sim_epos.VirtualEpos4(NODE_ID, 0)],
+def free_motor_bench(lockstep_bench, kind, *, on_frame=None, fault=None):
+    return lockstep_bench([DEVICES[kind][0](NODE_ID, 0)],
                           free_motor.FreeMotorPlant([free_motor.FreeMotorParams()]),
                           on_frame=on_frame, faults=[] if fault is None else [fault])
 
@@ -77,7 +76,7 @@ def single(lockstep_bench, request):
     (drive, sim, lockstep, transmitted frames)."""
     sent = []
     sim, network, clock = free_motor_bench(
-        lockstep_bench, on_frame=lambda msg, tx: sent.append(msg) if tx else None)
+        lockstep_bench, request.param, on_frame=lambda msg, tx: sent.append(msg) if tx else None)
     drive = make_drive(request.param, network)
     drive.configure()
     clock.add(drive)
@@ -130,7 +129,7 @@ def test_homing_on_the_current_position(single):
 def test_emcy_fault_raises_with_its_epos4_name_until_reset(lockstep_bench, kind):
     fault = faults.FaultInjection(faults.FaultKind.DRIVE_FAULT, NODE_ID, at_s=0.02,
                                   emcy_code=0x8611)
-    _, network, clock = free_motor_bench(lockstep_bench, fault=fault)
+    _, network, clock = free_motor_bench(lockstep_bench, kind, fault=fault)
     drive = make_drive(kind, network)
     drive.configure()
     clock.add(drive)
@@ -148,7 +147,7 @@ def test_emcy_fault_raises_with_its_epos4_name_until_reset(lockstep_bench, kind)
 
 @KINDS
 def test_missing_node_is_reported_with_the_time_waited(lockstep_bench, kind):
-    _, network, _ = free_motor_bench(lockstep_bench)
+    _, network, _ = free_motor_bench(lockstep_bench, kind)
     drive = make_drive(kind, network, 7)
     with pytest.raises(NodeMissingError, match=r"node 7 missing: .* within 0\.3"):
         drive.configure()
@@ -157,7 +156,7 @@ def test_missing_node_is_reported_with_the_time_waited(lockstep_bench, kind):
 @KINDS
 def test_heartbeat_loss_is_detected_on_simulated_time(lockstep_bench, kind):
     stop = faults.FaultInjection(faults.FaultKind.HEARTBEAT_STOP, NODE_ID, at_s=0.1)
-    _, network, clock = free_motor_bench(lockstep_bench, fault=stop)
+    _, network, clock = free_motor_bench(lockstep_bench, kind, fault=stop)
     drive = make_drive(kind, network)
     drive.configure()
     clock.add(drive)
@@ -171,7 +170,7 @@ def test_heartbeat_loss_is_detected_on_simulated_time(lockstep_bench, kind):
 @KINDS
 def test_silent_node_times_out_its_sdo(lockstep_bench, kind):
     silent = faults.FaultInjection(faults.FaultKind.SILENT, NODE_ID, at_s=0.005)
-    _, network, clock = free_motor_bench(lockstep_bench, fault=silent)
+    _, network, clock = free_motor_bench(lockstep_bench, kind, fault=silent)
     drive = make_drive(kind, network)
     drive.configure()
     clock.add(drive)
@@ -196,7 +195,7 @@ def test_safe_stop_of_a_drive_at_rest_leaves_it_disabled_and_never_raises(single
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
-largest_velocity = max(limits.velocity_rad_s for limits in LIMITS.values())
+largest_velocity = LIMITS.velocity_rad_s
 outside_torque = st.one_of(finite.filter(lambda x: abs(x) > 0.5), st.just(math.nan),
                            st.just(math.inf))
 outside_velocity = st.one_of(finite.filter(lambda x: abs(x) > largest_velocity),
@@ -263,22 +262,21 @@ def writes_of(drive: Cia402Drive) -> dict[tuple[int, int], int]:
     return {(index, sub): value for index, sub, value in drive.configuration_writes()}
 
 
-def test_rated_torque_is_written_in_millinewton_metres_and_velocities_in_increments_per_s(
-        offline):
+def test_rated_torque_is_written_in_millinewton_metres_and_velocities_in_rpm(offline):
     drive = make_drive(Cia402Drive, offline)
     writes = writes_of(drive)
     assert writes[(MOTOR_RATED_TORQUE, 0)] == 500  # 0.5 N m
-    increments_per_rad = 4096 / (2 * math.pi)
-    assert writes[(MAX_PROFILE_VELOCITY, 0)] == round(50.0 * increments_per_rad)
-    assert writes[(PROFILE_VELOCITY, 0)] == round(50.0 * increments_per_rad)
-    assert writes[(PROFILE_ACCELERATION, 0)] == round(1000.0 * increments_per_rad)
+    rpm_per_rad_s = 60.0 / (2 * math.pi)
+    assert writes[(MAX_PROFILE_VELOCITY, 0)] == round(200.0 * rpm_per_rad_s)
+    assert writes[(PROFILE_VELOCITY, 0)] == round(200.0 * rpm_per_rad_s)
+    assert writes[(PROFILE_ACCELERATION, 0)] == round(1000.0 * rpm_per_rad_s)
     assert writes[(MAX_TORQUE, 0)] == 1000
     assert (MAX_MOTOR_SPEED, 0) not in writes
 
 
-def test_velocity_tpdo_is_decoded_from_increments_per_s(offline):
+def test_velocity_tpdo_is_decoded_from_rpm(offline):
     drive = make_drive(Cia402Drive, offline)
-    drive._on_tpdo2(drive.tpdos[1].pack((4096,)), 0.0)
+    drive._on_tpdo2(drive.tpdos[1].pack((60,)), 0.0)
     assert drive.velocity_rad_s == pytest.approx(2 * math.pi)
     drive._on_tpdo1(drive.tpdos[0].pack((statusword_for(State.OPERATION_ENABLED), -2048, 500)),
                     0.0)
