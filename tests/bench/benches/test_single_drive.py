@@ -17,13 +17,13 @@ from protocols.objects import MOTOR_RATED_TORQUE
 from sim.epos.drive import VirtualEpos4
 from sim.sensors import EncoderNode
 
-EPOS = "{kind='epos4', increments_per_rev=2048, rated_torque_micro_nm=300000, " \
+EPOS = "{kind='epos4', increments_per_rev=2048, rated_torque_nm=0.3, " \
        "max_velocity_rad_s=100.0, max_torque_nm=0.5, node_id=%d}"
 
 
 def epos_table(node_id: int) -> dict[str, object]:
     """The drive node of EPOS as a table."""
-    return {"kind": "epos4", "increments_per_rev": 2048, "rated_torque_micro_nm": 300_000,
+    return {"kind": "epos4", "increments_per_rev": 2048, "rated_torque_nm": 0.3,
             "max_velocity_rad_s": 100.0, "max_torque_nm": 0.5, "node_id": node_id}
 
 
