@@ -14,11 +14,11 @@ import time
 from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from drivers.errors import BusTimeout
+from drivers.interfaces import Driver
 from drivers.network import MasterNetwork
 
 LOCKSTEP_TIMEOUT_S = 1.0
@@ -48,19 +48,7 @@ def restore_priority(previous: tuple[int, int] | None) -> None:
         os.sched_setscheduler(0, previous[0], os.sched_param(previous[1]))
 
 
-class SyncNode(Protocol):
-    """What a clock needs of a node's driver: which TPDOs follow each SYNC, and if they came."""
-
-    node_id: int
-    expected_tpdo_cob_ids: tuple[int, ...]
-
-    @property
-    def fresh(self) -> bool:
-        """True when every expected TPDO of the current SYNC cycle has arrived."""
-        ...
-
-
-def expected_tpdos(nodes: Sequence[SyncNode]) -> int:
+def expected_tpdos(nodes: Sequence[Driver]) -> int:
     """TPDOs the nodes send after each SYNC."""
     return sum(len(node.expected_tpdo_cob_ids) for node in nodes)
 
@@ -97,7 +85,7 @@ class LockstepClock:
 
     name = "lockstep"
 
-    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[SyncNode]
+    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[Driver]
                  ) -> None:
         self.network = network
         self.period_s = period_s
@@ -155,7 +143,7 @@ class RealtimeClock:
 
     name = "realtime"
 
-    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[SyncNode],
+    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[Driver],
                  spin_s: float = SPIN_S) -> None:
         self.network = network
         self.period_s = period_s
