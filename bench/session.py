@@ -1,9 +1,9 @@
 """Wiring of a run: config -> bus -> (in-process simulated bench) -> drivers -> clock ->
 procedure -> run folder and index; and of `bench sim`, which only serves a bench's devices.
 
-Without a bus spec, the procedure's bench is simulated in this process on a fresh python-can
-`virtual` channel, and the master network pumps it (idle = sim.poll): one thread, lock-step,
-reproducible. With a spec, the devices are whatever answers on that bus.
+Without a bus spec, the procedure's bench is simulated in this process on a fresh direct
+channel (bench.direct_bus), and the master network pumps it (idle = sim.poll): one thread,
+lock-step, reproducible. With a spec, the devices are whatever answers on that bus.
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def simulated_hardware(definition: BenchDefinition, config: RunConfig) -> RunCon
 
 @dataclass(frozen=True)
 class InProcessSimulation:
-    """A bench simulated in this process on its own python-can virtual channel."""
+    """A bench simulated in this process on its own direct channel (bench.direct_bus)."""
 
     channel: str
     """Bus spec of the channel the master joins."""
@@ -104,9 +104,9 @@ class InProcessSimulation:
 
 def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
              ) -> InProcessSimulation:
-    """Build the bench's simulation on a fresh virtual channel; a config the simulated
-    hardware cannot serve raises ConfigError before any run folder exists."""
-    channel = f"virtual:stiffbench-{uuid.uuid4().hex[:12]}"
+    """Build the bench's simulation on a fresh direct channel (bench.direct_bus); a config the
+    simulated hardware cannot serve raises ConfigError before any run folder exists."""
+    channel = f"direct:stiffbench-{uuid.uuid4().hex[:12]}"
     bus = open_bus(channel, config.bench.bitrate)
     try:
         simulation = definition.build_sim(bus, simulated_hardware(definition, config), realtime)
