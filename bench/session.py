@@ -118,9 +118,13 @@ def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
 
 @contextmanager
 def interrupts_raise() -> Iterator[None]:
-    """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block."""
+    """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block (signals
+    reach only the main thread: a run in another thread, e.g. a sweep's worker, has none)."""
     def handler(signum: int, _frame: object) -> None:
         raise Interrupted(signal.Signals(signum).name)
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     previous = signal.signal(signal.SIGTERM, handler)
     try:
         yield

@@ -5,7 +5,7 @@ import math
 from collections.abc import Mapping
 
 
-def _value(value: object) -> str:
+def literal(value: object) -> str:
     """One TOML value: bool, int, float, string, array or inline table."""
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -18,9 +18,9 @@ def _value(value: object) -> str:
     if isinstance(value, str):
         return _string(value)
     if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + " }"
+        return "{ " + ", ".join(f"{_key(k)} = {literal(v)}" for k, v in value.items()) + " }"
     if isinstance(value, list | tuple):
-        return "[" + ", ".join(_value(item) for item in value) + "]"
+        return "[" + ", ".join(literal(item) for item in value) + "]"
     raise TypeError(f"cannot write {type(value).__name__} as TOML")
 
 
@@ -41,7 +41,7 @@ def _table(lines: list[str], path: tuple[str, ...], table: Mapping[str, object])
     tables = {k: v for k, v in table.items() if isinstance(v, Mapping)}
     if path and (scalars or not tables):
         lines.append(f"\n[{'.'.join(_key(p) for p in path)}]")
-    lines.extend(f"{_key(k)} = {_value(v)}" for k, v in scalars.items())
+    lines.extend(f"{_key(k)} = {literal(v)}" for k, v in scalars.items())
     for key, sub in tables.items():
         _table(lines, (*path, key), sub)
 

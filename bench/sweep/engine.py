@@ -1,0 +1,167 @@
+"""Run a sweep's points on Dask distributed, keep each result as it arrives, resume.
+
+Every point is an independent lock-step run (`bench.session.run_procedure`) in a worker
+process: a `LocalCluster` with one single-threaded worker process per core by default, or
+an existing cluster at `scheduler` (`tcp://HOST:PORT`; its workers need this package
+installed: only the point's config travels, not code). A finished point is appended to the
+sweep's `points.jsonl` at once (flushed and synced), so an interrupted sweep keeps every
+finished point and a second run of the same sweep runs only the rest. A point that fails
+(bad input, a bug) is recorded with its reason; the others go on.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import logging
+import os
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from bench.sweep.design import Point, SweepDesign
+
+log = logging.getLogger(__name__)
+
+POINTS_FILE = "points.jsonl"
+
+
+@dataclass(frozen=True)
+class PointJob:
+    """What a worker needs to run one point (plain data: it travels to the worker)."""
+
+    procedure: str
+    config_file: str | None
+    key: str
+    sets: tuple[str, ...]
+    seed: int
+    parameters: dict[str, object]
+    out_dir: str
+    sweep_id: str
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """One finished point: its run folder and results.json, or why it has none."""
+
+    key: str
+    seed: int
+    parameters: dict[str, object]
+    exit_code: int
+    folder: str | None
+    results: dict[str, Any] | None
+    error: str | None = None
+
+
+def run_point(job: PointJob) -> PointResult:
+    """Run one point in this process (what a Dask worker calls)."""
+    from bench.run_record import EXIT_CODES
+    from bench.session import RunRequest, run_procedure
+    from protocols.errors import StiffBenchError
+
+    request = RunRequest(procedure=job.procedure, sets=job.sets, seed=job.seed,
+                         out_dir=Path(job.out_dir),
+                         config_file=None if job.config_file is None else Path(job.config_file))
+    try:
+        record, folder = run_procedure(request, stdin=io.StringIO(), stderr=io.StringIO())
+    except StiffBenchError as error:
+        return PointResult(job.key, job.seed, job.parameters, error.exit_code, None, None,
+                           str(error))
+    except Exception as error:  # a bug in one point must not stop the sweep
+        return PointResult(job.key, job.seed, job.parameters, 3, None, None,
+                           f"internal error: {type(error).__name__}: {error} "
+                           f"({traceback.format_exc(limit=-1).strip().splitlines()[-1]})")
+    results = json.loads((folder.path / "results.json").read_text(encoding="utf-8"))
+    assert record.outcome is not None
+    return PointResult(job.key, job.seed, job.parameters, EXIT_CODES[record.outcome],
+                       str(folder.path.resolve()), results)
+
+
+def finished_points(sweep_dir: Path) -> dict[str, PointResult]:
+    """The points a sweep folder holds, by key (a torn last line is ignored)."""
+    path = sweep_dir / POINTS_FILE
+    if not path.exists():
+        return {}
+    done = {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            fields = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # the line being written when the sweep was killed
+        done[fields["key"]] = PointResult(**fields)
+    return done
+
+
+def _append(sweep_dir: Path, result: PointResult) -> None:
+    with (sweep_dir / POINTS_FILE).open("a", encoding="utf-8") as file:
+        file.write(json.dumps(asdict(result), allow_nan=False) + "\n")
+        file.flush()
+        os.fsync(file.fileno())
+
+
+@contextmanager
+def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    """A Dask client: on the cluster at `scheduler`, else on a LocalCluster of `workers`
+    single-threaded worker processes (one per core by default), shut down on the way out."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler)
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+Progress = Callable[[int, int, PointResult], None]
+"""Called with (points done, points in all, the point just finished)."""
+
+
+def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id: str,
+               config_file: Path | None, workers: int | None, scheduler: str | None,
+               progress: Progress) -> dict[str, PointResult]:
+    """Run every point of `design` not yet in `sweep_dir`; every point's result by key.
+
+    Ctrl-C cancels what is still running and shuts the cluster down; what finished stays.
+    """
+    from distributed import as_completed
+
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    points = design.points()
+    done = finished_points(sweep_dir)
+    todo = [p for p in points if p.key not in done]
+    jobs = [_job(design, p, out_dir, sweep_id, config_file) for p in todo]
+    if jobs:
+        with dask_client(workers, scheduler) as client:
+            futures = client.map(run_point, jobs, key=[f"point-{j.key}" for j in jobs],
+                                 pure=False)
+            try:
+                for future in as_completed(futures):
+                    result: PointResult = future.result()
+                    _append(sweep_dir, result)
+                    done[result.key] = result
+                    progress(len(done), len(points), result)
+            except BaseException:
+                client.cancel(futures)
+                raise
+    return {p.key: done[p.key] for p in points if p.key in done}
+
+
+def _job(design: SweepDesign, point: Point, out_dir: Path, sweep_id: str,
+         config_file: Path | None) -> PointJob:
+    return PointJob(design.procedure, None if config_file is None else str(config_file),
+                    point.key, point.sets, point.seed, dict(point.parameters),
+                    str(out_dir.resolve()), sweep_id)
