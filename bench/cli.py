@@ -1,9 +1,10 @@
-"""The `bench` command: list procedures, serve a simulated bench, run procedures, list runs.
+"""The `bench` command: list and show procedures, serve a simulated bench, run procedures,
+list, compare, report and reindex runs.
 
 Exit codes: 0 PASS, 1 FAIL (a limit failed), 2 bad input, 3 aborted (fault, lost node,
-interrupt). Every error is one line on stderr naming the problem, never a traceback.
-Each command imports what it needs when it runs, so `bench --help`, `bench list` and
-`bench show` answer at once.
+interrupt, disk full). Every error is one line on stderr naming the problem, never a
+traceback. Each command imports what it needs when it runs, so `bench --help`, `bench list`
+and `bench show` answer at once.
 """
 
 from __future__ import annotations
@@ -12,17 +13,22 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from datetime import datetime
 from importlib.metadata import version
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from procedures.registry import PROCEDURES, get_procedure
-from protocols.errors import EXIT_BAD_INPUT, EXIT_PASS, StiffBenchError
+from protocols.errors import EXIT_BAD_INPUT, EXIT_PASS, BadInputError, StiffBenchError
 
 if TYPE_CHECKING:
     from pydantic import BaseModel
 
+    from bench.run_folder import RunFolder
+    from bench.run_record import RunRecord
+
 DEFAULT_OUT = Path("runs")
+OUTCOMES = ("PASS", "FAIL", "ABORTED", "RUNNING", "INCOMPLETE")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -36,16 +42,44 @@ class OneLineParser(argparse.ArgumentParser):
 def _config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config merged over the bench default")
     parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a config value (TOML literal), e.g. procedure.cycles=3")
+                        help="override a config value (TOML literal), e.g. sim.seed=3")
     parser.add_argument("--seed", type=int, help="seed of the simulated plant (sim.seed)")
     parser.add_argument("--realtime", action="store_true",
                         help="SYNC on the wall clock instead of lock-step")
 
 
+def _out_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                        help="folder of run folders (default: runs)")
+
+
+def _date(text: str) -> datetime:
+    try:
+        parsed = datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is no date (YYYY-MM-DD[THH:MM])") from None
+    return parsed if parsed.tzinfo is not None else parsed.astimezone()
+
+
+EXAMPLES = """examples:
+  bench list
+  bench show drive-check
+  bench run drive-check --dut SN-0042 --operator ada
+  bench run spring-calibration --set procedure.steps=5
+  bench runs --procedure drive-check --outcome PASS
+  bench compare RUN_A RUN_B
+  bench compare RUN --against last
+  bench report RUN
+  bench reindex
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of `bench`."""
     parser = OneLineParser(prog="bench", description=__doc__.split("\n\n")[0],
-                           epilog="exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 aborted")
+                           epilog="exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 aborted\n\n"
+                                  + EXAMPLES,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version",
                         version=f"bench (stiffbench) {version('stiffbench')}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
@@ -59,10 +93,33 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run a procedure and write a run folder")
     run.add_argument("procedure", help="procedure name (see `bench list`)")
     run.add_argument("--bus", help="bus spec; without it the simulated bench runs in-process")
-    run.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder of run folders")
+    _out_argument(run)
+    run.add_argument("--dut", help="serial of the device under test (run.dut)")
+    run.add_argument("--operator", help="who runs it (run.operator)")
+    run.add_argument("--view", nargs="?", const="spawn", metavar="URL",
+                     help="stream the run live to a rerun viewer: spawn one, or connect to "
+                          "URL (rerun+http://HOST:PORT/proxy, HOST:PORT or PORT)")
     _config_arguments(run)
-    runs = commands.add_parser("runs", help="list past runs from OUT/index.sqlite")
-    runs.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder of run folders")
+    runs = commands.add_parser("runs", help="list past runs (filters combine)")
+    _out_argument(runs)
+    runs.add_argument("--procedure", help="only runs of this procedure")
+    runs.add_argument("--dut", help="only runs of this DUT serial")
+    runs.add_argument("--outcome", type=str.upper, choices=OUTCOMES, help="only this outcome")
+    runs.add_argument("--since", type=_date, help="started on or after (YYYY-MM-DD[THH:MM])")
+    runs.add_argument("--until", type=_date, help="started on or before (YYYY-MM-DD[THH:MM])")
+    compare = commands.add_parser("compare", help="two runs side by side: measurements, "
+                                                  "differences, significance at 95 %%")
+    compare.add_argument("runs", nargs="+", metavar="RUN",
+                         help="run folder or run id: RUN_A RUN_B, or RUN with --against")
+    compare.add_argument("--against", choices=("last",),
+                         help="last: compare RUN with the last PASS of its procedure and DUT")
+    _out_argument(compare)
+    report = commands.add_parser("report", help="rebuild report.html and report.pdf of a run")
+    report.add_argument("run", metavar="RUN", help="run folder or run id")
+    _out_argument(report)
+    reindex = commands.add_parser("reindex", help="recover killed runs' folders and rebuild "
+                                                  "OUT/index.sqlite from the run folders")
+    _out_argument(reindex)
     return parser
 
 
@@ -102,24 +159,149 @@ def _show(name: str) -> int:
     print(f"{entry.name}: {entry.description}\ndefault bench: {entry.default_bench}\n"
           f"\nparameters (--set procedure.KEY=VALUE):")
     print("\n".join(_parameter_lines(cls.parameters)))
-    print("\nmeasurements (unit) [low, high]:")
-    for m in cls.measurements:
-        limits = f"[{'' if m.low is None else m.low}, {'' if m.high is None else m.high}]"
-        print(f"  {m.name} ({m.unit or '-'}) {limits}  {m.description}")
+    print("\nmeasurements (unit) [low, high] (override: [limits] NAME = { low, high }):")
+    heads = [f"  {m.name} ({m.unit or '-'}) [{'' if m.low is None else m.low}, "
+             f"{'' if m.high is None else m.high}]" for m in cls.measurements]
+    width = max(map(len, heads), default=0)
+    for head, m in zip(heads, cls.measurements, strict=True):
+        print(f"{head:<{width}}  {m.description}".rstrip())
     return EXIT_PASS
 
 
-def _runs(out_dir: Path) -> int:
+def _runs(args: argparse.Namespace) -> int:
     from bench import index
+    from bench.formatting import text_table
+    from bench.recovery import run_folders
 
-    runs = index.list_runs(out_dir)
-    if not runs:
-        print(f"no runs indexed in {out_dir}")
-    for run in runs:
-        verdict = f"{run.passed}/{run.measured} in limits"
-        print(f"{run.run_id}  {run.procedure}  {run.bench}  {run.outcome:<7}  {verdict}  "
-              f"{run.folder}" + (f"  ({run.reason})" if run.reason else ""))
+    out_dir: Path = args.out
+    wanted = index.RunFilter(args.procedure, args.dut, args.outcome, args.since, args.until)
+    try:
+        indexed = {run.run_id: run for run in index.list_runs(out_dir)}
+    except index.IndexUnavailableError as error:
+        print(f"bench: warning: {error}; listing the run folders instead "
+              f"(`bench reindex --out {out_dir}` rebuilds the index)", file=sys.stderr)
+        indexed = {}
+    folders = {run.record.run_id: run for run in run_folders(out_dir)}
+    rows, unindexed = [], 0
+    for run_id in sorted(set(indexed) | set(folders),
+                         key=lambda r: (indexed[r].started_utc if r in indexed
+                                        else folders[r].record.started_utc, r)):
+        entry = indexed.get(run_id)
+        found = folders.get(run_id)
+        if entry is None and found is not None:
+            unindexed += 1
+            record = found.record
+            limited = record.limited()
+            entry = index.IndexedRun(
+                record.run_id, record.started_utc, record.procedure, record.bench,
+                str(record.outcome), record.reason, str(found.folder.path),
+                record.metadata.dut, record.metadata.operator,
+                sum(m.passed is True for m in limited), len(limited))
+        elif entry is not None and found is not None and entry.outcome != str(
+                found.record.outcome):
+            entry = index.IndexedRun(**{**entry.__dict__, "outcome": str(found.record.outcome),
+                                        "reason": found.record.reason})
+        assert entry is not None
+        if wanted.matches(entry):
+            rows.append(entry)
+    if not rows:
+        print(f"no runs in {out_dir}" + (" match" if indexed or folders else ""))
+        return EXIT_PASS
+    print(text_table(
+        ("run id", "started (UTC)", "procedure", "DUT", "outcome", "measurements", "folder",
+         "reason"),
+        [(r.run_id, r.started_utc[:19], r.procedure, r.dut or "—", r.outcome,
+          f"{r.passed}/{r.limited} in limits", r.folder, r.reason) for r in rows],
+        numeric=[False, False, False, False, False, True, False, False]))
+    if unindexed:
+        print(f"({unindexed} run folder(s) not in the index: `bench reindex --out {out_dir}` "
+              "adds them)")
     return EXIT_PASS
+
+
+class UnknownRunError(BadInputError):
+    """A RUN argument that names no run folder."""
+
+
+def resolve_run(reference: str, out_dir: Path) -> RunFolder:
+    """The run folder a RUN argument names: a folder path, or a run id under `out_dir`."""
+    from bench.run_folder import RunFolder
+
+    for candidate in (Path(reference), out_dir / reference):
+        if (candidate / "results.json").is_file():
+            return RunFolder(candidate.resolve())
+    raise UnknownRunError(f"no run folder {reference!r} (neither a folder with results.json "
+                          f"nor a run id in {out_dir})")
+
+
+def _last_pass(record: RunRecord, out_dir: Path) -> RunFolder:
+    from bench.recovery import run_folders
+
+    earlier = [run for run in run_folders(out_dir)
+               if run.record.procedure == record.procedure and run.record.outcome == "PASS"
+               and run.record.metadata.dut == record.metadata.dut
+               and run.record.run_id != record.run_id
+               and run.record.started_utc <= record.started_utc]
+    if not earlier:
+        raise UnknownRunError(f"no earlier PASS of {record.procedure} for DUT "
+                              f"{record.metadata.dut or '(none)'} in {out_dir}")
+    return max(earlier, key=lambda run: (run.record.started_utc, run.record.run_id)).folder
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from bench.compare import compare, comparison_path, comparison_text, write_comparison
+    from bench.recovery import read_record
+
+    if args.against is None and len(args.runs) != 2:
+        raise UnknownRunError("compare takes two runs (RUN_A RUN_B), or one with --against")
+    if args.against is not None and len(args.runs) != 1:
+        raise UnknownRunError("compare --against last takes one run")
+    if args.against is None:
+        folder_a, folder_b = (resolve_run(r, args.out) for r in args.runs)
+        record_a, record_b = read_record(folder_a), read_record(folder_b)
+    else:
+        folder_b = resolve_run(args.runs[0], args.out)
+        record_b = read_record(folder_b)
+        folder_a = _last_pass(record_b, args.out)
+        record_a = read_record(folder_a)
+    rows = compare(record_a, record_b)
+    print(comparison_text(record_a, record_b, rows))
+    path = write_comparison(comparison_path(args.out, folder_a, folder_b), record_a,
+                            record_b, rows, (folder_a.path, folder_b.path))
+    print(f"comparison report {path.resolve()}")
+    return EXIT_PASS
+
+
+def _report(args: argparse.Namespace) -> int:
+    from bench.report import rebuild_reports
+
+    folder = resolve_run(args.run, args.out)
+    rebuild_reports(folder)
+    print(f"{folder.report}\n{folder.report_pdf}")
+    return EXIT_PASS
+
+
+def _reindex(out_dir: Path) -> int:
+    from bench.recovery import reindex
+
+    done = reindex(out_dir)
+    if done.set_aside is not None:
+        print(f"unreadable index moved to {done.set_aside}")
+    for run_id in done.recovered:
+        print(f"recovered {run_id} as INCOMPLETE")
+    print(f"indexed {done.indexed} run(s) in {out_dir / 'index.sqlite'}")
+    return EXIT_PASS
+
+
+def _summary(record: RunRecord) -> str:
+    """The key measurements with units, 95 % intervals, limits and verdicts."""
+    from bench.formatting import format_limits, format_uncertainty, text_table
+
+    rows = [(name, m.value, m.unit or "—", format_uncertainty(m.value, m.half_width95),
+             format_limits(m.low, m.high), m.verdict)
+            for name, m in record.measurements.items()]
+    return text_table(("measurement", "value", "unit", "95 %", "limits", "verdict"), rows,
+                      numeric=[False, True, False, False, False, False])
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -128,32 +310,45 @@ def _run(args: argparse.Namespace) -> int:
 
     request = RunRequest(procedure=args.procedure, config_file=args.config,
                          sets=tuple(args.sets), bus=args.bus, out_dir=args.out,
-                         seed=args.seed, realtime=args.realtime)
-    record, folder = run_procedure(request, stdin=sys.stdin, stderr=sys.stderr)
-    assert record.outcome is not None  # run_procedure finishes every record it returns
+                         seed=args.seed, realtime=args.realtime, dut=args.dut,
+                         operator=args.operator, view=args.view)
+    record, folder = run_procedure(request, stdin=sys.stdin, stderr=sys.stderr,
+                                   stdout=sys.stdout)
+    if record.measurements:
+        print(_summary(record))
     print(f"{record.outcome} {record.procedure} {folder.path}")
     if record.outcome is not Outcome.PASS:
         print(f"bench: {str(record.outcome).lower()}: {record.reason}", file=sys.stderr)
     return EXIT_CODES[record.outcome]
 
 
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command == "list":
+        return _list()
+    if args.command == "show":
+        return _show(args.procedure)
+    if args.command == "runs":
+        return _runs(args)
+    if args.command == "compare":
+        return _compare(args)
+    if args.command == "report":
+        return _report(args)
+    if args.command == "reindex":
+        return _reindex(args.out)
+    if args.command == "sim":
+        from bench.session import serve_sim
+
+        serve_sim(args.bench, config_file=args.config, sets=tuple(args.sets),
+                  bus=args.bus, seed=args.seed, realtime=args.realtime, ready=sys.stdout)
+        return EXIT_PASS
+    return _run(args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `bench` console script; returns the exit code."""
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "list":
-            return _list()
-        if args.command == "show":
-            return _show(args.procedure)
-        if args.command == "runs":
-            return _runs(args.out)
-        if args.command == "sim":
-            from bench.session import serve_sim
-
-            serve_sim(args.bench, config_file=args.config, sets=tuple(args.sets),
-                      bus=args.bus, seed=args.seed, realtime=args.realtime, ready=sys.stdout)
-            return EXIT_PASS
-        return _run(args)
+        return _dispatch(args)
     except BrokenPipeError:  # output cut short by `head` or a pager: not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_PASS
@@ -162,8 +357,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"bench: {word}: {error}", file=sys.stderr)
         return error.exit_code
     except OSError as error:
+        from bench.run_folder import DiskFullError, is_disk_full
+
+        if is_disk_full(error):
+            print(f"bench: aborted: {DiskFullError.of(error, args.__dict__.get('out', Path()))}",
+                  file=sys.stderr)
+            return DiskFullError.exit_code
         print(f"bench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as error:  # a bug: still one line, and the exit code of an abort
+        from bench.index import IndexUnavailableError
+
+        if isinstance(error, IndexUnavailableError):
+            print(f"bench: error: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        raise
 
 
 if __name__ == "__main__":

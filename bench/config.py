@@ -1,6 +1,7 @@
 """Run configuration: TOML files, `--set dotted.key=value` overrides, pydantic validation.
 
-A run's document has the sections [bench], [nodes.NAME], [plant], [procedure] and [sim]. The
+A run's document has the sections [bench], [nodes.NAME], [plant], [procedure], [sim], [run]
+(who and what: DUT serial, operator, station) and [limits] (bench.limits). The
 shipped default of the bench (bench/configs/NAME.toml) is the base; a user's config file is
 merged over it, then every `--set` in order. [plant] is validated by the bench's plant model,
 [procedure] by the procedure's parameter model, each [nodes.NAME] by the model of its `kind`.
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -26,7 +27,7 @@ from sim.faults import FaultKind
 
 Model = TypeVar("Model", bound=BaseModel)
 
-SECTIONS = ("bench", "nodes", "plant", "procedure", "sim")
+SECTIONS = ("bench", "nodes", "plant", "procedure", "sim", "run", "limits")
 
 
 class ConfigError(BadInputError):
@@ -72,6 +73,17 @@ class SimSection(StrictModel):
     faults: tuple[FaultConfig, ...] = ()
 
 
+class RunSection(StrictModel):
+    """[run]: what the run is about, recorded in results.json, the report and the index."""
+
+    dut: str = ""
+    """Serial number (or name) of the device under test; `--dut` sets it."""
+    operator: str = ""
+    """Who ran it; `--operator` sets it."""
+    station: str = ""
+    """Which bench or lab station it ran on."""
+
+
 class OpenSection(BaseModel):
     """A section nobody validates in this context (e.g. [procedure] under `bench sim`)."""
 
@@ -87,6 +99,9 @@ class RunConfig:
     plant: BaseModel
     procedure: BaseModel
     sim: SimSection
+    run: RunSection = field(default_factory=RunSection)
+    limits: Mapping[str, Any] = field(default_factory=dict)
+    """The [limits] table as written; bench.limits validates it against the procedure."""
 
     def to_document(self) -> dict[str, Any]:
         """The effective configuration as a plain TOML-ready dict (defaults filled in)."""
@@ -95,7 +110,7 @@ class RunConfig:
         return {"bench": dump(self.bench),
                 "nodes": {name: dump(node) for name, node in self.nodes.items()},
                 "plant": dump(self.plant), "procedure": dump(self.procedure),
-                "sim": dump(self.sim)}
+                "sim": dump(self.sim), "run": dump(self.run), "limits": dict(self.limits)}
 
     def to_toml(self) -> str:
         """The effective configuration as TOML text."""
@@ -208,9 +223,18 @@ def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
         plant=validate_section(plant_model, document.get("plant", {}), "plant"),
         procedure=validate_section(procedure_model, document.get("procedure", {}), "procedure"),
         sim=validate_section(SimSection, document.get("sim", {}), "sim"),
+        run=validate_section(RunSection, document.get("run", {}), "run"),
+        limits=_limits_table(document.get("limits", {})),
     )
     _check_faults_name_nodes(config)
     return config
+
+
+def _limits_table(limits: object) -> Mapping[str, Any]:
+    """[limits] as a table (its keys are checked against the procedure by bench.limits)."""
+    if not isinstance(limits, Mapping):
+        raise ConfigError(f"'limits' = {limits!r}: must be a table")
+    return dict(limits)
 
 
 def _check_faults_name_nodes(config: RunConfig) -> None:

@@ -3,38 +3,47 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from bench.clock import Clock
+from bench.formatting import format_limits, format_number, format_uncertainty
+from bench.limits import AppliedLimit
 from bench.operator import Operator
 from bench.progress import ProgressBar
 from bench.run_record import MeasurementResult, RunRecord, jsonable
 from bench.signal_recorder import SignalRecorder
-from procedures.base import Procedure
 
 log = logging.getLogger(__name__)
 
 
 class BenchContext:
-    """Drivers, clock, recorder, prompts and the run record of one running procedure."""
+    """Drivers, clock, recorder, prompts and the run record of one running procedure.
 
-    def __init__(self, *, procedure: Procedure, params: Any, nodes: Mapping[str, Any],
-                 drives: Mapping[str, Any], clock: Clock, recorder: SignalRecorder,
-                 record: RunRecord, progress_bar: ProgressBar, operator: Operator,
-                 folder: Path) -> None:
+    Every measurement and fit goes into the record at once and `on_change` is called, so
+    the runtime keeps results.json up to date as the run goes; steps, prompts and
+    measurements are logged and become text events on the recording's timeline.
+    """
+
+    def __init__(self, *, params: Any, nodes: Mapping[str, Any], drives: Mapping[str, Any],
+                 clock: Clock, recorder: SignalRecorder, record: RunRecord,
+                 progress_bar: ProgressBar, operator: Operator, folder: Path,
+                 limits: Mapping[str, AppliedLimit],
+                 on_change: Callable[[], None] = lambda: None) -> None:
         self.params = params
         self.nodes = nodes
         self.drives = drives
-        self._procedure = procedure
         self._clock = clock
         self._recorder = recorder
         self._record = record
         self._progress_bar = progress_bar
         self._operator = operator
         self._folder = folder
+        self._limits = limits
+        self._on_change = on_change
         self._drive_list = tuple(drives.values())
+        self._step = ""
 
     @property
     def time_s(self) -> float:
@@ -52,28 +61,44 @@ class BenchContext:
             drive.send_rpdos()
         self._clock.cycle()
 
-    def record(self, **signals: float) -> None:
+    def record(self, **signals: float | bool | str) -> None:
         """Record one row of signals (SI, unit in the name) at the current bench time."""
         self._recorder.record(self._clock.count, self._clock.time_s, signals)
 
+    def event(self, text: str, level: str = "INFO") -> None:
+        """Log `text` and put it on the recording's timeline at the current bench time."""
+        log.log(logging.getLevelName(level), "%s", text)
+        self._recorder.event(self._clock.time_s, self._clock.count, text, level)
+
     def progress(self, fraction: float, step: str) -> None:
-        """Show progress (0..1) and the current step."""
+        """Show progress (0..1) and the current step (a new step is also an event)."""
         self._progress_bar.update(fraction, step)
+        if step != self._step:
+            self._step = step
+            self.event(f"step: {step} ({fraction:.0%})")
 
     def prompt(self, action: str, message: str) -> str:
         """Have the operator (the simulated plant, or a person) carry out `action`."""
-        log.info("prompt %s: %s", action, message)
+        self.event(f"prompt {action}: {message}")
         answer = self._operator.answer(action, message)
-        log.info("prompt %s answered: %s", action, answer)
+        self.event(f"prompt {action} answered: {answer}")
         return answer
 
-    def measure(self, name: str, value: float) -> bool:
-        """Take the declared measurement `name`; returns whether it is within its limits."""
-        result = MeasurementResult.take(self._procedure.measurement(name), value)
+    def measure(self, name: str, value: float,
+                interval: tuple[float, float] | None = None) -> bool:
+        """Take the declared measurement `name` (95 % `interval` if estimated); returns
+        False only when a limit is set and not met."""
+        applied = self._limits.get(name, None)
+        if applied is None:
+            raise KeyError(f"measurement {name!r} is not declared")
+        result = MeasurementResult.take(applied.measurement, value, interval, applied.source)
         self._record.measurements[name] = result
-        log.info("measurement %s = %s (%s)", name, f"{result.value:.6g} {result.unit}".strip(),
-                 "pass" if result.passed else "FAIL")
-        return result.passed
+        self.event(f"measurement {name} = {format_number(result.value)} {result.unit} "
+                   f"{format_uncertainty(result.value, result.half_width95)} "
+                   f"{format_limits(result.low, result.high)} {result.verdict}",
+                   "WARN" if result.passed is False else "INFO")
+        self._on_change()
+        return result.passed is not False
 
     def output_path(self, filename: str) -> Path:
         """Where the procedure writes its own data file `filename` in the run folder."""
@@ -85,3 +110,4 @@ class BenchContext:
         """Store a fit result (dataclass or mapping with values and uncertainties)."""
         self._record.fits[name] = jsonable(result)
         log.info("fit %s: %s", name, self._record.fits[name])
+        self._on_change()

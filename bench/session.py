@@ -4,15 +4,22 @@ procedure -> run folder and index; and of `bench sim`, which only serves a bench
 Without a bus spec, the procedure's bench is simulated in this process on a fresh python-can
 `virtual` channel, and the master network pumps it (idle = sim.poll): one thread, lock-step,
 reproducible. With a spec, the devices are whatever answers on that bus.
+
+What a run writes, in order: config.toml and a RUNNING results.json before the first frame
+(replaced atomically at every measurement and at the end); signals, trace and log as they
+arrive; when the procedure has ended, results.json first, then the report and the index row,
+each on its own, so a failure (or Ctrl-C) in one of them is logged and loses nothing else.
 """
 
 from __future__ import annotations
 
 import logging
 import signal
+import socket
+import subprocess
 import threading
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
@@ -37,20 +44,24 @@ from bench.config import (
     validate_nodes,
 )
 from bench.context import BenchContext
+from bench.limits import AppliedLimit, applied_limits
 from bench.node_kinds import NODE_MODELS, build_nodes
 from bench.operator import SimulatedOperator, TerminalOperator
 from bench.progress import ProgressBar
-from bench.report import write_report
-from bench.run_folder import RunFolder
-from bench.run_record import RunRecord
+from bench.report import write_reports
+from bench.run_folder import DiskFullError, RunFolder, is_disk_full, write_atomic
+from bench.run_record import RunMetadata, RunRecord
 from bench.signal_recorder import SignalRecorder
-from bench.trace import TraceWriter
+from bench.tomlwrite import quote
+from bench.trace import TraceWriter, alignment
+from bench.vendor_files import write_vendor_files
 from drivers.network import MasterNetwork
 from procedures.base import Procedure
 from procedures.registry import get_procedure
 from protocols.errors import StiffBenchError
 
 log = logging.getLogger(__name__)
+
 
 class Interrupted(KeyboardInterrupt):
     """Ctrl-C or SIGTERM while a run or `bench sim` was going."""
@@ -67,6 +78,10 @@ class RunRequest:
     out_dir: Path = Path("runs")
     seed: int | None = None
     realtime: bool = False
+    dut: str | None = None
+    operator: str | None = None
+    view: str | None = None
+    """Stream to a rerun viewer: "spawn" or its gRPC URL; None for none."""
 
 
 def load_config(default_bench: str, config_file: Path | None, sets: tuple[str, ...],
@@ -105,6 +120,25 @@ def interrupts_raise() -> Iterator[None]:
 
 
 @contextmanager
+def interrupts_deferred(received: list[str]) -> Iterator[None]:
+    """Ctrl-C and SIGTERM only noted (in `received`) during the block: what a finished run
+    writes is written whole."""
+    def handler(signum: int, _frame: object) -> None:
+        received.append(signal.Signals(signum).name)
+        log.warning("%s while writing the run's outputs: finishing them first",
+                    signal.Signals(signum).name)
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for signum, old in previous.items():
+            signal.signal(signum, old)
+
+
+@contextmanager
 def run_log(path: Path) -> Iterator[None]:
     """Send every log record of the process to the run's log file during the block."""
     handler = logging.FileHandler(path, encoding="utf-8")
@@ -121,41 +155,148 @@ def run_log(path: Path) -> Iterator[None]:
         handler.close()
 
 
-def _abort_reason(error: BaseException) -> str:
+def _abort_reason(error: BaseException, folder: Path) -> str:
     if isinstance(error, KeyboardInterrupt):
         return f"interrupted ({error.args[0] if error.args else 'Ctrl-C'})"
+    if isinstance(error, OSError) and is_disk_full(error):
+        return str(DiskFullError.of(error, folder))
     if isinstance(error, StiffBenchError):
         return str(error)
     log.exception("internal error")
     return f"internal error: {type(error).__name__}: {error}"
 
 
-def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
-                  ) -> tuple[RunRecord, RunFolder]:
-    """Run one procedure end to end; bad input raises, everything after lands in the folder."""
+def git_commit() -> str:
+    """The project's git commit when it runs from a checkout, else ""."""
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        return ""
+    try:
+        done = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=5, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return done.stdout.strip() if done.returncode == 0 else ""
+
+
+def _metadata(config: RunConfig) -> RunMetadata:
+    return RunMetadata(dut=config.run.dut, operator=config.run.operator,
+                       station=config.run.station, host=socket.gethostname(),
+                       git_commit=git_commit())
+
+
+def _metadata_sets(request: RunRequest) -> tuple[str, ...]:
+    """--dut and --operator as the [run] keys they set."""
+    sets = []
+    if request.dut is not None:
+        sets.append(f"run.dut={quote(request.dut)}")
+    if request.operator is not None:
+        sets.append(f"run.operator={quote(request.operator)}")
+    return tuple(sets)
+
+
+def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
+                  stdout: TextIO | None = None) -> tuple[RunRecord, RunFolder]:
+    """Run one procedure end to end; bad input raises, everything after lands in the folder.
+
+    Progress lines (when stderr is no terminal) go to `stdout`; warnings (bus load, an
+    output that could not be written) to `stderr`. DiskFullError when not even the run's
+    record could be written.
+    """
     entry = get_procedure(request.procedure)
     procedure_cls = entry.load()
     definition, config = load_config(entry.default_bench, request.config_file,
-                                     request.sets, request.seed, procedure_cls.parameters)
+                                     (*request.sets, *_metadata_sets(request)), request.seed,
+                                     procedure_cls.parameters)
+    limits = applied_limits(config.limits, entry.name, procedure_cls.measurements,
+                            config.run.dut)
     bus_spec = request.bus if request.bus is not None else config.bench.bus
     if bus_spec is not None:
         parse_bus_spec(bus_spec)
     started = datetime.now(UTC)
-    folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
-    folder.config.write_text(config.to_toml(), encoding="utf-8")
+    try:
+        folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
+    except OSError as error:
+        if is_disk_full(error):
+            raise DiskFullError.of(error, request.out_dir) from None
+        raise
     record = RunRecord(run_id=folder.run_id, procedure=entry.name,
                        bench=definition.name, started_utc=started.isoformat(),
                        seed=config.sim.seed, simulated=bus_spec is None,
                        software_version=version("stiffbench"), bus=bus_spec or "in-process",
-                       clock="realtime" if request.realtime else "lockstep")
-    procedure = procedure_cls()
-    with run_log(folder.log), interrupts_raise():
-        _Run(procedure, definition, config, folder, record).execute(
-            bus_spec, request.realtime, stdin, stderr)
-    folder.results.write_text(record.to_json(), encoding="utf-8")
-    write_report(folder.report, record, procedure)
-    index.add_run(request.out_dir, record, folder.path)
+                       clock="realtime" if request.realtime else "lockstep",
+                       metadata=_metadata(config))
+    record.trace_alignment = alignment(config.bench.cycle_period_s, record.clock)
+    writer = _RecordWriter(folder, record)
+    lock = folder.hold_lock()
+    try:
+        writer.start(config)
+        index.try_add_run(request.out_dir, record, folder.path, stderr)
+        procedure = procedure_cls()
+        with run_log(folder.log), interrupts_raise():
+            log.info("run %s: %s on %s (%s, %s), DUT %r, operator %r", record.run_id,
+                     entry.name, definition.name, record.bus, record.clock,
+                     record.metadata.dut, record.metadata.operator)
+            _Run(procedure, definition, config, folder, record, limits, writer).execute(
+                bus_spec, request, stdin, stderr, stdout)
+            with interrupts_deferred([]):
+                writer.finish()
+                _side_outputs(folder, record, procedure, request.out_dir, stderr)
+    finally:
+        folder.release_lock(lock)
     return record, folder
+
+
+class _RecordWriter:
+    """Keeps results.json in step with the record: RUNNING at the start, after every
+    measurement and fit, and the outcome at the end (each time an atomic replace)."""
+
+    def __init__(self, folder: RunFolder, record: RunRecord) -> None:
+        self.folder = folder
+        self.record = record
+        self.failed: BaseException | None = None
+
+    def start(self, config: RunConfig) -> None:
+        """The effective config and the RUNNING record."""
+        try:
+            write_atomic(self.folder.config, config.to_toml())
+            write_atomic(self.folder.results, self.record.to_json())
+        except OSError as error:
+            if is_disk_full(error):
+                raise DiskFullError.of(error, self.folder.path) from None
+            raise
+
+    def update(self) -> None:
+        """The record so far (a failure is kept for the end: the run itself goes on)."""
+        try:
+            write_atomic(self.folder.results, self.record.to_json())
+        except OSError as error:
+            if self.failed is None:
+                log.error("results.json could not be updated: %s", error)
+            self.failed = error
+
+    def finish(self) -> None:
+        """The finished record; DiskFullError (naming the folder) when the disk is full."""
+        try:
+            write_atomic(self.folder.results, self.record.to_json())
+        except OSError as error:
+            log.error("results.json could not be written: %s", error)
+            if is_disk_full(error):
+                raise DiskFullError.of(error, self.folder.path) from None
+            raise
+
+
+def _side_outputs(folder: RunFolder, record: RunRecord, procedure: Procedure, out_dir: Path,
+                  stderr: TextIO) -> None:
+    """Report and index after results.json, each on its own: a failure is logged and said
+    on stderr, never losing the record."""
+    try:
+        write_reports(folder, record, procedure.report_sections)
+    except Exception as error:  # the results are on disk; `bench report` rebuilds the page
+        log.exception("report of %s failed", record.run_id)
+        print(f"bench: warning: report not written ({type(error).__name__}: {error}); "
+              f"`bench report {folder.path}` rebuilds it", file=stderr)
+    index.try_add_run(out_dir, record, folder.path, stderr)
 
 
 class _Run:
@@ -163,40 +304,59 @@ class _Run:
     and every way out (limits, faults, Ctrl-C, bugs) ends in the run record."""
 
     def __init__(self, procedure: Procedure, definition: BenchDefinition, config: RunConfig,
-                 folder: RunFolder, record: RunRecord) -> None:
+                 folder: RunFolder, record: RunRecord, limits: dict[str, AppliedLimit],
+                 writer: _RecordWriter) -> None:
         self.procedure = procedure
         self.definition = definition
         self.config = config
         self.record = record
         self.folder = folder
+        self.limits = limits
+        self.writer = writer
         self.trace = TraceWriter(folder.trace)
-        self.recorder = SignalRecorder(folder.signals, folder.recording, folder.run_id,
-                                       on_flush=self.trace.flush)
+        self.recorder: SignalRecorder | None = None
         self.sim: SimulatedBench | None = None
         self.clock: Clock | None = None
         self.buses: list[can.BusABC] = []
 
-    def execute(self, bus_spec: str | None, realtime: bool, stdin: TextIO, stderr: TextIO
-                ) -> None:
+    def execute(self, bus_spec: str | None, request: RunRequest, stdin: TextIO,
+                stderr: TextIO, stdout: TextIO | None) -> None:
         """Run the procedure and fill in the record's outcome and statistics."""
         aborted: str | None = None
         try:
-            self._run(bus_spec, realtime, stdin, stderr)
+            self.recorder = SignalRecorder(
+                self.folder.signals, self.folder.recording, self.folder.run_id,
+                stream_path=self.folder.signal_stream, devices=tuple(self.config.nodes),
+                on_flush=self._flushed, view=request.view)
+            self._run(bus_spec, request.realtime, stdin, stderr, stdout)
         except BaseException as error:  # every way out of a run ends in its folder
-            aborted = _abort_reason(error)
+            aborted = _abort_reason(error, self.folder.path)
         finally:
-            self._close()
+            self._shut_down()
             self.record.finish(self.procedure.measurements, aborted)
+            if self.recorder is not None and self.clock is not None:
+                self.recorder.event(self.clock.time_s, self.clock.count,
+                                    f"outcome {self.record.outcome} {self.record.reason}"
+                                    .rstrip())
+            problem = self._close_files()
+            if problem is not None and aborted is None:
+                self.record.finish(self.procedure.measurements, problem)
             log.info("outcome %s %s", self.record.outcome, self.record.reason)
+
+    def _flushed(self) -> None:
+        self.trace.flush()
+        for handler in logging.getLogger().handlers:
+            handler.flush()
 
     def _open_bus(self, spec: str) -> can.BusABC:
         self.buses.append(open_bus(spec, self.config.bench.bitrate))
         return self.buses[-1]
 
-    def _run(self, bus_spec: str | None, realtime: bool, stdin: TextIO, stderr: TextIO
-             ) -> None:
+    def _run(self, bus_spec: str | None, realtime: bool, stdin: TextIO, stderr: TextIO,
+             stdout: TextIO | None) -> None:
         """Open the bus, bring up the nodes, run the procedure and its teardown."""
         config, bench = self.config, self.config.bench
+        assert self.recorder is not None
         if bus_spec is None:  # the simulated bench in this process, pumped by the master
             bus_spec = f"virtual:stiffbench-{uuid.uuid4().hex[:12]}"
             hardware = simulated_hardware(self.definition, config)
@@ -208,17 +368,17 @@ class _Run:
         clock_type = RealtimeClock if realtime else LockstepClock
         self.clock = clock_type(network, bench.cycle_period_s, tuple(nodes.drivers.values()))
         nodes.configure()
+        _guarded("vendor files", lambda: write_vendor_files(self.folder, config, nodes.drivers))
         operator = (TerminalOperator(stdin, stderr) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
-        progress_bar = ProgressBar(stderr, self.record.procedure)
+        progress_bar = ProgressBar(stderr, self.record.procedure, stdout)
         sources = self.definition.sim_sources
         served = {} if self.sim is None or sources is None else sources(self.sim)
-        ctx = BenchContext(procedure=self.procedure, params=config.procedure,
-                           nodes={**served, **nodes.drivers}, drives=nodes.drives,
-                           clock=self.clock,
-                           recorder=self.recorder, record=self.record,
-                           progress_bar=progress_bar, operator=operator,
-                           folder=self.folder.path)
+        ctx = BenchContext(params=config.procedure, nodes={**served, **nodes.drivers},
+                           drives=nodes.drives, clock=self.clock, recorder=self.recorder,
+                           record=self.record, progress_bar=progress_bar, operator=operator,
+                           folder=self.folder.path, limits=self.limits,
+                           on_change=self.writer.update)
         try:
             self.procedure.run(ctx)
         except BaseException:
@@ -237,20 +397,44 @@ class _Run:
             if reraise:
                 raise
 
-    def _close(self) -> None:
-        """Close buses and files; take the statistics and the simulated plant's truth."""
+    def _shut_down(self) -> None:
+        """Close the buses; take the statistics and the simulated plant's truth."""
         for bus in reversed(self.buses):
             bus.shutdown()
-        self.recorder.close()
-        self.trace.close()
         record = self.record
         record.frames = self.trace.frames
         if self.clock is not None:
             self.clock.close()
             record.cycle_stats = self.clock.stats()
         if self.sim is not None:
-            record.sim_truth = self.sim.plant.truth()
+            try:
+                record.sim_truth = self.sim.plant.truth()
+            except Exception:
+                log.exception("the simulated plant's truth could not be taken")
         record.finished_utc = datetime.now(UTC).isoformat()
+
+    def _close_files(self) -> str | None:
+        """Close signals and trace; an abort reason when the disk was full."""
+        problem: str | None = None
+        closes = [("trace", self.trace.close)]
+        if self.recorder is not None:
+            closes.insert(0, ("signals", self.recorder.close))
+        for name, close in closes:
+            try:
+                close()
+            except Exception as error:
+                log.exception("closing the %s failed", name)
+                if isinstance(error, OSError) and is_disk_full(error) and problem is None:
+                    problem = str(DiskFullError.of(error, self.folder.path))
+        return problem
+
+
+def _guarded(what: str, action: Callable[[], object]) -> None:
+    """Run `action`; a failure is logged (the run goes on without that output)."""
+    try:
+        action()
+    except Exception:
+        log.exception("%s not written", what)
 
 
 def serve_sim(bench: str, *, config_file: Path | None, sets: tuple[str, ...], bus: str,

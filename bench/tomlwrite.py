@@ -16,7 +16,7 @@ def _value(value: object) -> str:
             return "nan"
         return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
     if isinstance(value, str):
-        return _string(value)
+        return quote(value)
     if isinstance(value, Mapping):
         return "{ " + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + " }"
     if isinstance(value, list | tuple):
@@ -27,10 +27,10 @@ def _value(value: object) -> str:
 def _key(key: str) -> str:
     """A bare key where TOML allows one, else a quoted key."""
     bare = key and all(c.isalnum() or c in "_-" for c in key) and key.isascii()
-    return key if bare else _string(key)
+    return key if bare else quote(key)
 
 
-def _string(text: str) -> str:
+def quote(text: str) -> str:
     """A TOML basic string: JSON's escapes, non-ASCII kept, DEL escaped as TOML wants."""
     return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007F")
 

@@ -49,3 +49,20 @@ class TraceWriter:
     def frames(self) -> dict[str, int]:
         """Frames written, sent and received."""
         return {"tx": self.tx_frames, "rx": self.rx_frames}
+
+
+SYNC_COB_ID = 0x080
+
+
+def alignment(cycle_period_s: float, clock: str) -> dict[str, object]:
+    """How trace.asc and signals.parquet line up (stored in results.json).
+
+    Frames are in the trace in the order the master saw them. The n-th SYNC frame (COB-ID
+    0x080) starts cycle n, and signals.parquet's `cycle` column counts the same SYNCs, so
+    the TPDOs between SYNC n and SYNC n + 1 are what the row with cycle n was decoded from;
+    its bench time is `time_s = cycle * cycle_period_s`. Trace timestamps are the host's
+    clock at each frame (wall time; in lock-step they say nothing about bench time).
+    """
+    return {"sync_cob_id": SYNC_COB_ID, "cycle_period_s": cycle_period_s, "clock": clock,
+            "cycle": "n-th SYNC frame in trace.asc; frames after it up to the next SYNC "
+                     "belong to cycle n", "bench_time_s": "cycle * cycle_period_s"}

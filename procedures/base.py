@@ -71,8 +71,9 @@ class RunContext(Protocol):
         """Send every drive's RPDOs, send SYNC, wait for this cycle's TPDOs."""
         ...
 
-    def record(self, **signals: float) -> None:
-        """Record one row of signals (SI, unit in the name) at the current bench time."""
+    def record(self, **signals: float | bool | str) -> None:
+        """Record one row of signals at the current bench time: numbers in SI with the unit
+        in the name, flags as bool, states (phases) as str."""
         ...
 
     def progress(self, fraction: float, step: str) -> None:
@@ -83,8 +84,11 @@ class RunContext(Protocol):
         """Ask the operator for `action` (e.g. "clamp_output"); returns the acknowledgement."""
         ...
 
-    def measure(self, name: str, value: float) -> bool:
-        """Take the declared measurement `name`; returns whether it is within its limits."""
+    def measure(self, name: str, value: float,
+                interval: tuple[float, float] | None = None) -> bool:
+        """Take the declared measurement `name`, with its 95 % interval (low, high) in the
+        measurement's unit when the analysis estimated one; returns False only when a limit
+        is set and not met."""
         ...
 
     def fit(self, name: str, result: object) -> None:

@@ -25,7 +25,7 @@ def test_runs_are_listed_with_outcome_and_measurements(tmp_path: Path) -> None:
     index.add_run(tmp_path, make_record("b", 2.0), tmp_path / "b")
     index.add_run(tmp_path, make_record("b", 3.0), tmp_path / "b")  # re-indexing replaces
     runs = index.list_runs(tmp_path)
-    assert [(r.run_id, r.outcome, r.passed, r.measured) for r in runs] == [
+    assert [(r.run_id, r.outcome, r.passed, r.limited) for r in runs] == [
         ("a", "PASS", 1, 1), ("b", "FAIL", 0, 1)]
     assert runs[1].reason == "err_rad outside its limits"
 

@@ -1,0 +1,142 @@
+"""The rerun recording of a run: signals.rrd, and with `--view` the same stream live in a
+rerun viewer (spawned, or one already running at a gRPC URL).
+
+Entities: `signals/DEVICE/NAME` (one scalar series per numeric signal, a text entry at each
+change of a state signal such as a phase) and `events` (steps, prompts, measurements and the
+outcome as text), all on the `bench_time` timeline (bench time as a duration) and `cycle`
+(SYNC count). The blueprint has one tab per device with one time-series view per unit, and
+the event log beside them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import pyarrow as pa
+import rerun as rr
+import rerun.blueprint as rrb
+
+from bench.signal_names import BENCH_DEVICE
+
+TIMELINE = "bench_time"
+"""The rerun timeline of every signal: bench time as a duration (simulated s in lock-step)."""
+EVENTS = "events"
+SPAWN = "spawn"
+"""`--view` without a URL: spawn a local viewer."""
+DEFAULT_VIEWER_PORT = 9876
+
+
+def entity_path(device: str, name: str) -> str:
+    """The entity a signal is logged to."""
+    return f"signals/{device}/{name}"
+
+
+def viewer_url(view: str) -> str:
+    """The gRPC URL of `--view VALUE` (a full rerun URL, host:port or a port number)."""
+    if view == SPAWN:
+        return f"rerun+http://127.0.0.1:{DEFAULT_VIEWER_PORT}/proxy"
+    if "://" in view:
+        return view
+    address = view if ":" in view else f"127.0.0.1:{view}"
+    return f"rerun+http://{address}/proxy"
+
+
+def blueprint(schema: pa.Schema) -> rrb.Blueprint:
+    """One tab per device, one time-series view per unit in it; the event log beside."""
+    groups: dict[str, dict[str, list[str]]] = {}
+    for field in schema:
+        if field.name in ("cycle", "time_s"):
+            continue
+        metadata = {k.decode(): v.decode() for k, v in (field.metadata or {}).items()}
+        device = metadata.get("device", BENCH_DEVICE)
+        unit = metadata.get("unit", "") or ("state" if pa.types.is_dictionary(field.type)
+                                            else "1")
+        groups.setdefault(device, {}).setdefault(unit, []).append(
+            entity_path(device, field.name))
+    tabs = [rrb.Vertical(*(rrb.TimeSeriesView(name=f"{device} ({unit})", origin="/",
+                                              contents=paths)
+                           if unit != "state" else
+                           rrb.TextLogView(name=f"{device} states", origin="/",
+                                           contents=paths)
+                           for unit, paths in units.items()), name=device)
+            for device, units in groups.items()]
+    return rrb.Blueprint(rrb.Horizontal(rrb.Tabs(*tabs),
+                                        rrb.TextLogView(name="events", origin=EVENTS),
+                                        column_shares=[3, 1]),
+                         collapse_panels=True)
+
+
+class RerunSink:
+    """Writes signals.rrd and, with `view`, streams the same data to a viewer."""
+
+    def __init__(self, rrd_path: Path, run_id: str, devices: Iterable[str],
+                 view: str | None = None) -> None:
+        self.devices = tuple(devices)
+        self.view_url = None if view is None else viewer_url(view)
+        self._stream = rr.RecordingStream("stiffbench", recording_id=run_id,
+                                          send_properties=False)
+        if view == SPAWN:
+            self._stream.spawn(port=DEFAULT_VIEWER_PORT, connect=False)
+        sinks: list[rr.FileSink | rr.GrpcSink] = [rr.FileSink(rrd_path)]
+        if self.view_url is not None:
+            sinks.append(rr.GrpcSink(self.view_url))
+        self._stream.set_sinks(*sinks)
+        self._stream.send_recording_name(run_id)
+        self._blueprint_sent = False
+        self._last_state: dict[str, str | None] = {}
+
+    def send(self, batch: pa.RecordBatch) -> None:
+        """Log one batch of rows: numeric columns as scalars, state columns' changes as text."""
+        if not self._blueprint_sent:
+            self._stream.send_blueprint(blueprint(batch.schema))
+            self._blueprint_sent = True
+        times = batch.column("time_s").to_numpy(zero_copy_only=False)
+        cycles = batch.column("cycle").to_numpy(zero_copy_only=False)
+        indexes = [rr.TimeColumn(TIMELINE, duration=times),
+                   rr.TimeColumn("cycle", sequence=cycles)]
+        for field, column in zip(batch.schema, batch.columns, strict=True):
+            if field.name in ("cycle", "time_s"):
+                continue
+            metadata = field.metadata or {}
+            device = metadata.get(b"device", BENCH_DEVICE.encode()).decode()
+            path = entity_path(device, field.name)
+            if pa.types.is_dictionary(field.type) or pa.types.is_string(field.type):
+                self._send_changes(path, field.name, column.to_pylist(), times, cycles)
+                continue
+            values = column.cast(pa.float64()).to_numpy(zero_copy_only=False)
+            self._stream.send_columns(path, indexes=indexes,
+                                      columns=rr.Scalars.columns(scalars=values))
+
+    def _send_changes(self, path: str, name: str, values: list[str | None],
+                      times: object, cycles: object) -> None:
+        last = self._last_state.get(name)
+        for k, value in enumerate(values):
+            if value != last and value is not None:
+                self._stream.set_time(TIMELINE, duration=float(times[k]))  # type: ignore[index]
+                self._stream.set_time("cycle", sequence=int(cycles[k]))  # type: ignore[index]
+                self._stream.log(path, rr.TextLog(f"{name}: {value}"))
+            last = value
+        self._last_state[name] = last
+
+    def event(self, time_s: float, cycle: int, text: str, level: str = "INFO") -> None:
+        """A text event at bench time `time_s` (s), SYNC count `cycle`."""
+        self._stream.set_time(TIMELINE, duration=time_s)
+        self._stream.set_time("cycle", sequence=cycle)
+        self._stream.log(EVENTS, rr.TextLog(text, level=level))
+
+    def close(self) -> None:
+        """Push everything to the file (and viewer) and close them."""
+        self._stream.flush()
+        self._stream.disconnect()
+
+
+def rebuild_recording(table: pa.Table, rrd_path: Path, run_id: str) -> None:
+    """Write signals.rrd anew from a signal table (after a kill left it unreadable)."""
+    devices = {(f.metadata or {}).get(b"device", b"").decode() for f in table.schema}
+    sink = RerunSink(rrd_path, run_id, sorted(d for d in devices if d))
+    try:
+        for batch in table.to_batches(max_chunksize=10_000):
+            sink.send(batch)
+    finally:
+        sink.close()
