@@ -120,11 +120,10 @@ def interrupts_raise() -> Iterator[None]:
 
 
 @contextmanager
-def interrupts_deferred(received: list[str]) -> Iterator[None]:
-    """Ctrl-C and SIGTERM only noted (in `received`) during the block: what a finished run
-    writes is written whole."""
+def interrupts_deferred() -> Iterator[None]:
+    """Ctrl-C and SIGTERM only logged during the block: what a finished run writes is
+    written whole."""
     def handler(signum: int, _frame: object) -> None:
-        received.append(signal.Signals(signum).name)
         log.warning("%s while writing the run's outputs: finishing them first",
                     signal.Signals(signum).name)
     if threading.current_thread() is not threading.main_thread():
@@ -239,7 +238,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
                      record.metadata.dut, record.metadata.operator)
             _Run(procedure, definition, config, folder, record, limits, writer).execute(
                 bus_spec, request, stdin, stderr, stdout)
-            with interrupts_deferred([]):
+            with interrupts_deferred():
                 writer.finish()
                 _side_outputs(folder, record, procedure, request.out_dir, stderr)
     finally:
@@ -332,16 +331,20 @@ class _Run:
         except BaseException as error:  # every way out of a run ends in its folder
             aborted = _abort_reason(error, self.folder.path)
         finally:
-            self._shut_down()
-            self.record.finish(self.procedure.measurements, aborted)
-            if self.recorder is not None and self.clock is not None:
-                self.recorder.event(self.clock.time_s, self.clock.count,
-                                    f"outcome {self.record.outcome} {self.record.reason}"
-                                    .rstrip())
-            problem = self._close_files()
-            if problem is not None and aborted is None:
-                self.record.finish(self.procedure.measurements, problem)
-            log.info("outcome %s %s", self.record.outcome, self.record.reason)
+            with interrupts_deferred():  # a signal now must not cost the record
+                self._finish(aborted)
+
+    def _finish(self, aborted: str | None) -> None:
+        """Buses closed, statistics and truth taken, outcome set, files closed."""
+        self._shut_down()
+        self.record.finish(self.procedure.measurements, aborted)
+        if self.recorder is not None and self.clock is not None:
+            self.recorder.event(self.clock.time_s, self.clock.count,
+                                f"outcome {self.record.outcome} {self.record.reason}".rstrip())
+        problem = self._close_files()
+        if problem is not None and aborted is None:
+            self.record.finish(self.procedure.measurements, problem)
+        log.info("outcome %s %s", self.record.outcome, self.record.reason)
 
     def _flushed(self) -> None:
         self.trace.flush()
