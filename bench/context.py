@@ -93,10 +93,10 @@ class BenchContext:
             raise KeyError(f"measurement {name!r} is not declared")
         result = MeasurementResult.take(applied.measurement, value, interval, applied.source)
         self._record.measurements[name] = result
-        self.event(f"measurement {name} = {format_number(result.value)} {result.unit} "
-                   f"{format_uncertainty(result.value, result.half_width95)} "
-                   f"{format_limits(result.low, result.high)} {result.verdict}",
-                   "WARN" if result.passed is False else "INFO")
+        parts = [f"measurement {name} = {format_number(result.value)}", result.unit,
+                 format_uncertainty(result.value, result.half_width95),
+                 f"limits {format_limits(result.low, result.high)}", result.verdict]
+        self.event(" ".join(p for p in parts if p), "WARN" if result.passed is False else "INFO")
         self._on_change()
         return result.passed is not False
 

@@ -36,3 +36,19 @@ def fit_line(x: np.ndarray, y: np.ndarray) -> LineFit:
     return LineFit(float(coefficients[0]), float(np.sqrt(covariance[0, 0])),
                    float(coefficients[1]), float(np.sqrt(covariance[1, 1])),
                    float(np.sqrt(np.mean(residuals ** 2))), int(x.size))
+
+
+CONFIDENCE = 0.95
+
+
+def interval95(estimate: float, stderr: float, dof: int) -> tuple[float, float]:
+    """The 95 % Student-t interval estimate ± t(0.975, dof) * stderr (unit of the estimate)."""
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.5 + CONFIDENCE / 2.0, max(dof, 1))) * stderr
+    return estimate - half, estimate + half
+
+
+def slope_interval95(fit: LineFit) -> tuple[float, float]:
+    """The 95 % interval of a line fit's slope (n - 2 degrees of freedom)."""
+    return interval95(fit.slope, fit.slope_stderr, fit.samples - 2)

@@ -79,7 +79,7 @@ class CircleTracking(Procedure):
 
     parameters = CircleTrackingParameters
     measurements = (
-        *(Measurement(f"{kind}_error_{run}{suffix}", "mm", low=0.0,
+        *(Measurement(f"{kind}_error_{run}{suffix}", "mm",
                       description=f"{kind} tracking error of the {run} run{note}")
           for suffix, note in (("", ""), ("_offset_removed", ", mean error removed"))
           for run in RUNS for kind in ("rms", "max")),
@@ -173,9 +173,9 @@ class CircleTracking(Procedure):
             rows = tuple((run, e.rms_mm, e.max_mm, e.rms_offset_removed_mm,
                           e.max_offset_removed_mm, e.offset_mm[0], e.offset_mm[1], e.frames)
                          for run, e in self.errors.items())
-            table = ReportTable(("run", "RMS (mm)", "max (mm)", "RMS, offset removed",
-                                 "max, offset removed", "offset x (mm)", "offset y (mm)",
-                                 "frames"), rows)
+            table = ReportTable(("run", "RMS (mm)", "max (mm)", "RMS, offset removed (mm)",
+                                 "max, offset removed (mm)", "offset x (mm)",
+                                 "offset y (mm)", "tracker frames (count)"), rows)
             runs = [figures.TrackedRun(run, r.tracked_m, r.commanded_m)
                     for run, r in self.records.items()]
             views = [figures.ConfigurationView(

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from pydantic import Field
 
-from models.fits import fit_line
+from models.fits import fit_line, slope_interval95
 from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
 from procedures.reporting import ReportSection
 from protocols.cia402 import Mode, State
@@ -46,8 +46,9 @@ class DriveCheck(Procedure):
                     description="largest |target - actual| after settling"),
         Measurement("cst_acceleration_rad_s2", "rad/s^2", low=1.0,
                     description="smallest fitted acceleration under the CST push torque"),
-        Measurement("cst_acceleration_rel_stderr", "", high=0.05,
-                    description="largest relative standard error of the acceleration fits"),
+        Measurement("cst_acceleration_rel_ci95", "", high=0.1,
+                    description="largest 95 % half-interval of a fitted acceleration, "
+                                "relative to it"),
     )
 
     def __init__(self) -> None:
@@ -84,8 +85,8 @@ class DriveCheck(Procedure):
         """Position against set-point, velocity and torque of every drive over the check."""
         if not self._rows:
             return ()
-        figure = Figure(figsize=(9, 7))
-        axes = figure.subplots(3, 1, sharex=True)
+        figure = Figure(figsize=(9, 9))
+        axes = figure.subplots(4, 1, sharex=True)
         times = np.array(self._times_s)
         for name in {key.rsplit("_position_rad", 1)[0] for key in self._rows[0]
                      if key.endswith("_position_rad") and "target" not in key}:
@@ -94,18 +95,25 @@ class DriveCheck(Procedure):
             axes[0].plot(times, column[f"{name}_position_rad"], label=f"{name} actual")
             axes[0].plot(times, column[f"{name}_target_position_rad"], "--",
                          label=f"{name} CSP set-point")
-            axes[1].plot(times, column[f"{name}_velocity_rad_s"], label=name)
-            axes[2].plot(times, column[f"{name}_torque_nm"], label=f"{name} actual")
-            axes[2].plot(times, column[f"{name}_target_torque_nm"], "--",
+            axes[1].plot(times, column[f"{name}_following_error_rad"], label=name)
+            axes[2].plot(times, column[f"{name}_velocity_rad_s"], label=name)
+            axes[3].plot(times, column[f"{name}_torque_nm"], label=f"{name} actual")
+            axes[3].plot(times, column[f"{name}_target_torque_nm"], "--",
                          label=f"{name} CST target")
-        for ax, label in zip(axes, ("position (rad)", "velocity (rad/s)", "torque (N m)"),
-                             strict=True):
+        limit = self.measurement("max_following_error_rad").high
+        if limit is not None:
+            for sign in (1.0, -1.0):
+                axes[1].axhline(sign * limit, color="#b00020", linestyle=":", linewidth=1.2,
+                                label="limit of max_following_error_rad" if sign > 0 else None)
+        for ax, label in zip(axes, ("position (rad)", "following error (rad)",
+                                    "velocity (rad/s)", "torque (N m)"), strict=True):
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize="small")
         axes[-1].set_xlabel("bench time (s)")
         return (ReportSection("Drive response", figures=(
-            ("CSP cosine move, then CST push and brake (motor shaft)", figure),)),)
+            ("CSP cosine move with its following error against the limit it is judged by, "
+             "then CST push and brake (motor shaft)", figure),)),)
 
     def _csp(self, ctx: RunContext, p: DriveCheckParameters) -> None:
         """Cosine move and hold; following error and final position error."""
@@ -149,10 +157,11 @@ class DriveCheck(Procedure):
                 for name, v in velocities.items()}
         for name, fit in fits.items():
             ctx.fit(f"{name}_cst_velocity_ramp", fit)
-        ctx.measure("cst_acceleration_rad_s2", min(f.slope for f in fits.values()))
-        ctx.measure("cst_acceleration_rel_stderr",
-                    max(f.slope_stderr / abs(f.slope) if f.slope else math.inf
-                        for f in fits.values()))
+        slowest = min(fits.values(), key=lambda f: f.slope)
+        ctx.measure("cst_acceleration_rad_s2", slowest.slope, slope_interval95(slowest))
+        ctx.measure("cst_acceleration_rel_ci95", max(
+            (slope_interval95(f)[1] - f.slope) / abs(f.slope) if f.slope else math.inf
+            for f in fits.values()))
         self._brake(ctx, p)
 
     def _brake(self, ctx: RunContext, p: DriveCheckParameters) -> None:

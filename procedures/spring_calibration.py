@@ -98,6 +98,7 @@ class SpringCalibration(Procedure):
         settings = RigSettings(p.guard_margin_mm * 1e-3, tracker_max_gap_s=p.tracker_max_gap_s)
         rig = CableRig(ctx, self.nominal, settings, use_tracker=p.clamp_position_mm is None,
                        extra_signals=("cable", "set_extension_m"))
+        rig.signals["cable"] = "none"  # which cable the sensor is in: a state, recorded as text
         rig.enable()
         self._clamp(ctx, rig, p)
         for n, cable in enumerate(CABLES):
@@ -120,7 +121,7 @@ class SpringCalibration(Procedure):
                    cable: int, n: int) -> None:
         """Tare, mount, step slider `cable`1 up and down, return it, unmount."""
         i = cable - 1
-        rig.signals.update(cable=float(cable), set_extension_m=math.nan)
+        rig.signals.update(cable=f"cable {cable}", set_extension_m=math.nan)
         sensor = rig.force_sensor
         if sensor is not None:
             sensor.offset_n += rig.hold(p.tare_s).force_n
@@ -155,8 +156,9 @@ class SpringCalibration(Procedure):
                              [up[e] for e in down], list(down.values()))
             self.fits.append(fit)
             ctx.fit(f"spring_{cable}", fit)
-            ctx.measure(f"spring_rate_{cable}", fit.spring_rate_n_per_mm)
-            ctx.measure(f"rest_length_{cable}", fit.rest_length_mm)
+            ctx.measure(f"spring_rate_{cable}", fit.spring_rate_n_per_mm,
+                        fit.spring_rate_ci95_n_per_mm)
+            ctx.measure(f"rest_length_{cable}", fit.rest_length_mm, fit.rest_length_ci95_mm)
         ctx.measure("r_squared_min", min(f.r_squared for f in self.fits))
         ctx.measure("hysteresis_max_n", max(f.hysteresis_n for f in self.fits))
         ctx.measure("spring_rate_rel_ci95_max", max(
@@ -182,8 +184,9 @@ class SpringCalibration(Procedure):
                       f.rest_length_mm, f"{f.rest_length_ci95_mm[0]:.2f} .. "
                                         f"{f.rest_length_ci95_mm[1]:.2f}",
                       f.hysteresis_n, f.r_squared, f.samples) for f in self.fits)
-        table = ReportTable(("spring", "rate (N/mm)", "95 % interval", "rest length (mm)",
-                             "95 % interval", "hysteresis (N)", "R^2", "steps"), rows)
+        table = ReportTable(("spring", "rate (N/mm)", "rate 95 % interval (N/mm)",
+                             "rest length (mm)", "rest length 95 % interval (mm)",
+                             "hysteresis (N)", "R^2 (1)", "steps (count)"), rows)
         text = (f"End-effector clamped at ({self.clamp_m[0] * 1e3:.1f}, "
                 f"{self.clamp_m[1] * 1e3:.1f}) mm; cable lengths from the nominal geometry. "
                 f"Calibration file: {self.file_name or '(not written)'}.")

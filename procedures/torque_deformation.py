@@ -44,8 +44,11 @@ class TorqueDeformationParameters(ActuatorParameters, SweepSchedule):
 
 def measure_deformation(ctx: RunContext, result: DeformationResult) -> None:
     """Take the torque-deformation measurements and store the spring fit."""
-    ctx.measure("sigma_max_unloaded", result.at(result.preset_max_rad).unloaded_nm_per_rad)
-    ctx.measure("sigma_min_unloaded", result.at(0.0).unloaded_nm_per_rad)
+    for name, preset in (("sigma_max_unloaded", result.at(result.preset_max_rad)),
+                         ("sigma_min_unloaded", result.at(0.0))):
+        ctx.measure(name, preset.unloaded_nm_per_rad,
+                    (preset.unloaded_nm_per_rad - preset.unloaded_ci95_nm_per_rad,
+                     preset.unloaded_nm_per_rad + preset.unloaded_ci95_nm_per_rad))
     ctx.measure("preset_max_relative_error", result.repeatability.max_relative_error)
     ctx.measure("preset_mean_relative_error", result.repeatability.mean_relative_error)
     ctx.measure("spring_fit_rms_nm", result.fit.residual_rms_nm)

@@ -14,6 +14,7 @@ from typing import Self
 
 from pydantic import Field, model_validator
 
+from models.fits import slope_interval95
 from procedures.base import Measurement, Procedure, RunContext
 from procedures.reporting import ReportSection
 from procedures.stiffness_settling import SETTLING_MEASUREMENTS, measure_settling
@@ -89,8 +90,9 @@ class VsaDatasheet(Procedure):
         measure_settling(ctx, self.settling)
         self.clamp = analyse_clamp(clamp, p, self.deformation.fit.model(p.nominal()))
         ctx.measure("tau_max", clamp.tau_max_nm)
-        ctx.measure("sigma_max", self.clamp.sigma_max_nm_per_rad)
-        ctx.measure("omega_max", self.speed.fit.slope)
+        sigma, half = self.clamp.sigma_max_nm_per_rad, self.clamp.sigma_max_ci95_nm_per_rad
+        ctx.measure("sigma_max", sigma, (sigma - half, sigma + half))
+        ctx.measure("omega_max", self.speed.fit.slope, slope_interval95(self.speed.fit))
         ctx.fit("clamp_spring_model", self.clamp.fit)
         ctx.fit("sigma_max", {"value_nm_per_rad": self.clamp.sigma_max_nm_per_rad,
                               "ci95_nm_per_rad": self.clamp.sigma_max_ci95_nm_per_rad})

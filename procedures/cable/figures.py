@@ -24,6 +24,8 @@ Array = NDArray[np.float64]
 
 ELLIPSE_MM_PER_N_PER_MM = 1000.0
 """Semi-axis length (mm) of a stiffness ellipse per N/mm of eigenvalue, in every figure."""
+SCALE_BAR_N_PER_MM = 0.1
+"""The stiffness the scale bar of a configuration figure stands for (N/mm)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,33 @@ def _ellipse(ax: object, centre_mm: Array, k_n_per_m: Array, *, color: str, styl
                      length_includes_head=True, head_width=14.0)
 
 
+def _scale_bar(ax: object, v_mm: Array) -> None:
+    """A bar below the frame as long as the semi-axis of SCALE_BAR_N_PER_MM."""
+    length = SCALE_BAR_N_PER_MM * ELLIPSE_MM_PER_N_PER_MM
+    x0, y0 = v_mm[:, 0].min(), v_mm[:, 1].min() - 40.0
+    ax.plot([x0, x0 + length], [y0, y0], color="red", linewidth=3.0, solid_capstyle="butt")
+    ax.text(x0 + length + 10.0, y0, f"ellipse semi-axis {SCALE_BAR_N_PER_MM:g} N/mm",
+            va="center", fontsize=7)
+
+
+def configuration_legend(figure: Figure) -> None:
+    """One legend for every configuration panel: markers, lines, ellipses and arrows."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import FancyArrow
+
+    handles = [Line2D([], [], marker="s", color="tab:blue", linestyle="none"),
+               Line2D([], [], marker="o", color="tab:red", linestyle="none"),
+               Line2D([], [], color="black", linewidth=1.0),
+               Line2D([], [], color="red", linewidth=1.5),
+               Line2D([], [], color="darkred", linewidth=1.5, linestyle="--"),
+               FancyArrow(0, 0, 1, 0, color="green", width=0.2),
+               FancyArrow(0, 0, 1, 0, color="gold", width=0.2)]
+    labels = ["cable anchor l_i1", "pulley l_i2", "cable to end-effector",
+              "predicted stiffness ellipse", "measured stiffness ellipse",
+              "major axis (stiffest direction)", "minor axis"]
+    figure.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+
+
 def draw_configuration(ax: object, params: CableRobotParams, view: ConfigurationView) -> None:
     """Frame, sliders, cables and stiffness ellipses of one configuration on `ax` (mm)."""
     v = vertices(params) * 1e3
@@ -77,6 +106,7 @@ def draw_configuration(ax: object, params: CableRobotParams, view: Configuration
         centre = pose if view.measured_pose_m is None else view.measured_pose_m * 1e3
         _ellipse(ax, centre, view.measured_k_n_per_m, color="darkred", style="--",
                  arrows=False)
+    _scale_bar(ax, v)
     ax.set_aspect("equal")
     ax.set_title(view.title, fontsize=9)
     ax.set_xlabel("x (mm)")
@@ -90,7 +120,8 @@ def configurations(params: CableRobotParams, views: Sequence[ConfigurationView],
     figure = Figure(figsize=(4.2 * columns, 4.2 * rows))
     for n, view in enumerate(views, start=1):
         draw_configuration(figure.add_subplot(rows, columns, n), params, view)
-    figure.tight_layout()
+    figure.tight_layout(rect=(0.0, 0.08 / rows, 1.0, 1.0))
+    configuration_legend(figure)
     return figure
 
 

@@ -98,8 +98,9 @@ class CableRig:
         self.target_m = self.positions_m()
         self.pose_m: Array | None = None
         """Last valid tracked end-effector position (m), None before the first one."""
-        self.signals: dict[str, float] = dict.fromkeys(self._signal_names(extra_signals),
+        self.signals: dict[str, float | bool | str] = dict.fromkeys(self._signal_names(extra_signals),
                                                        math.nan)
+        self.signals["tracker_valid"] = False  # a flag: no valid frame yet (or no tracker)
         self._frames: list[tuple[float, float, float]] = []
         self._collect = False
 
@@ -157,7 +158,7 @@ class CableRig:
                 if self._collect and (not self._frames or self._frames[-1][0] != sample.time_s):
                     self._frames.append((sample.time_s, sample.x_m, sample.y_m))
             signals.update(tracker_x_m=sample.x_m, tracker_y_m=sample.y_m,
-                           tracker_valid=float(sample.valid))
+                           tracker_valid=bool(sample.valid))
         positions = self.positions_m()
         pose = self.ee_pose_m()
         if pose is not None:

@@ -7,8 +7,8 @@ ratio), the link angle q from the output encoder. Both drives run in CST under t
 position loop (procedures.vsa.position_loop); a motor can instead take an open-loop torque
 (maximum activation, braking, ramps).
 
-Every cycle records the signals below (SI); `phase` numbers the step a procedure is in
-(`Phase`). A link angle beyond `link_limit_rad` aborts the run before the hard stops.
+Every cycle records the signals below (SI); `phase` names the step a procedure is in
+(`Phase`, recorded as its lower-case name). A link angle beyond `link_limit_rad` aborts the run before the hard stops.
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ class VsaActuator:
                         / self.stage, th2_reference_rad=self._reference_rad[1] / self.stage,
                         link_rad=link, clamp_torque_nm=clamp,
                         motor1_torque_nm=self._torque_nm[0], motor2_torque_nm=self._torque_nm[1],
-                        phase=float(self.phase))
+                        phase=self.phase.name.lower())
         if self._trace is not None:
             self._trace.append((self.ctx.time_s, th1, th2, link, clamp, *self._torque_nm))
 

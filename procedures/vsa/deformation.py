@@ -119,6 +119,15 @@ class PresetVisit:
                                                   self.motor_pace_rad_s, self.link_pace_rad_s))
 
 
+def preset_move(start_rad: float | None, target_rad: float) -> str:
+    """A step label saying which way the stiffness preset q2 moves (rad)."""
+    if start_rad is None:
+        return f"preset q2 to {target_rad:.4g} rad"
+    way = ("stiffer" if abs(target_rad) > abs(start_rad) else
+           "softer" if abs(target_rad) < abs(start_rad) else "same stiffness")
+    return f"preset q2 {start_rad:.4g} -> {target_rad:.4g} rad ({way})"
+
+
 def run_schedule(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
                  schedule: SweepSchedule, progress: tuple[float, float] = (0.0, 1.0)
                  ) -> list[Sweep]:
@@ -131,7 +140,8 @@ def run_schedule(ctx: RunContext, actuator: VsaActuator, params: ActuatorParamet
     for n, preset in enumerate(visits):
         low, high = progress
         ctx.progress(low + (high - low) * n / len(visits),
-                     f"torque-deformation at q2 = {preset:.4g} rad ({n + 1}/{len(visits)})")
+                     f"torque-deformation {n + 1}/{len(visits)}: "
+                     + preset_move(visits[n - 1] if n else None, preset))
         sweeps.append(visit.sweep(actuator, params, preset, n))
     return sweeps
 

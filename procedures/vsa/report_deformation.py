@@ -21,8 +21,11 @@ if TYPE_CHECKING:
 def _preset_colours(presets: Sequence[float], top: float) -> list[tuple[float, ...]]:
     from matplotlib import colormaps
 
-    cmap = colormaps["viridis"]
-    return [cmap(0.9 * p / top) if top else cmap(0.0) for p in presets]
+    # by rank, not by value: neighbouring presets get colours that can be told apart
+    ranks = {p: k for k, p in enumerate(sorted(set(presets)))}
+    if len(ranks) <= 10:
+        return [colormaps["tab10"](ranks[p]) for p in presets]
+    return [colormaps["turbo"](0.05 + 0.9 * ranks[p] / (len(ranks) - 1)) for p in presets]
 
 
 def torque_deflection_figure(result: DeformationResult) -> Figure:

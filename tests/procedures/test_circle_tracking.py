@@ -39,7 +39,7 @@ def test_stiff_tracking_beats_soft_and_calibration_beats_nominal(
             check_configuration([float(row[f"{n}_mm"]) for n in SLIDER_NODES],
                                 [float(row["x_mm"]), float(row["y_mm"])])
     report = (nominal.folder / "report.html").read_text()
-    assert "Circle tracking" in report and report.count("data:image/png") >= 3
+    assert "Circle tracking" in report and report.count("data:image/svg+xml") >= 3
 
     calibrated = run_cable("circle-tracking", *SHORT,
                            f"procedure.calibration_file='{calibration_file}'")

@@ -39,7 +39,7 @@ def test_calibration_recovers_the_default_springs(run_cable, quick_calibration) 
         [run.measured(f"spring_rate_{i}") for i in CABLES])
     assert len(calibration["rest_length_ci95_mm"]) == 3
     report = (run.folder / "report.html").read_text()
-    assert "Spring calibration" in report and report.count("data:image/png") >= 1
+    assert "Spring calibration" in report and report.count("data:image/svg+xml") >= 1
     assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
 
 

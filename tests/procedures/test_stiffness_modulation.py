@@ -51,7 +51,7 @@ def test_base_reconfiguration_reaches_isotropy_and_the_plant_confirms_the_stiffn
         assert relative(measured, truth) < (0.15 if check["complete"] else 0.25), key
     assert sum(check["complete"] for check in checks.values()) >= 2
     report = (run.folder / "report.html").read_text()
-    assert "Stiffness modulation" in report and "data:image/png" in report
+    assert "Stiffness modulation" in report and "data:image/svg+xml" in report
     assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
 
 

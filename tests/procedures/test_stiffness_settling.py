@@ -28,7 +28,7 @@ def test_settling_follows_the_truth(run_vsa, changes) -> None:
 def test_report_shows_the_trajectories(run_vsa) -> None:
     page = (run_vsa("stiffness-settling").folder / "report.html").read_text()
     assert "Stiffness settling trajectories" in page and "settling band" in page
-    assert "data:image/png;base64," in page
+    assert "data:image/svg+xml;base64," in page
 
 
 def test_drive_fault_during_the_transfer_aborts(run_vsa, drive_states_on_bus) -> None:

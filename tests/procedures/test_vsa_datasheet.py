@@ -53,7 +53,7 @@ def test_default_report_puts_the_measured_row_next_to_the_paper(default_datashee
                     "Stiffness range vs load", "Spring-model fit",
                     "Stiffness settling trajectories", "Maximum torque and stiffness"):
         assert heading in page
-    assert "paper: Catalano" in page and page.count("data:image/png;base64,") == 5
+    assert "paper: Catalano" in page and page.count("data:image/svg+xml;base64,") == 5
 
 
 @pytest.mark.parametrize("changes", [
