@@ -100,18 +100,20 @@ def _figures(a: RunRecord, b: RunRecord, rows: Sequence[MeasurementComparison],
     from procedures.reporting import new_figure
 
     figures: list[tuple[str, object]] = []
-    judged = [r for r in rows if r.difference is not None and r.a is not None
-              and r.a.value != 0 and math.isfinite(r.difference)]
+    judged = [(r, r.a.value, r.difference) for r in rows
+              if r.a is not None and r.difference is not None and r.a.value != 0
+              and math.isfinite(r.difference)]
     if judged:
         figure = new_figure(figsize=(8, 0.35 * len(judged) + 1.2))
         ax = figure.subplots()
-        relative = [100 * r.difference / abs(r.a.value) for r in judged]  # type: ignore
-        errors = [0.0 if r.half_width95 is None else 100 * r.half_width95 / abs(r.a.value)
-                  for r in judged]  # type: ignore[union-attr]
-        colours = ["#b00020" if r.significant else "#444444" for r in judged]
+        relative = [100 * d / abs(a) for _, a, d in judged]
+        errors = [0.0 if r.half_width95 is None else 100 * r.half_width95 / abs(a)
+                  for r, a, _ in judged]
+        judged_rows = [r for r, _, _ in judged]
+        colours = ["#b00020" if r.significant else "#444444" for r in judged_rows]
         ax.barh(range(len(judged)), relative, xerr=errors, color=colours, alpha=0.8,
                 capsize=3)
-        ax.set_yticks(range(len(judged)), [r.name for r in judged], fontsize="small")
+        ax.set_yticks(range(len(judged)), [r.name for r in judged_rows], fontsize="small")
         ax.axvline(0.0, color="k", lw=0.8)
         ax.invert_yaxis()
         ax.set_xlabel("(B - A) / |A| (%), bars: 95 % interval of the difference")

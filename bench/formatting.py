@@ -12,7 +12,7 @@ SIGNIFICANT = 4
 
 def format_number(value: object) -> str:
     """Integers (and whole floats of counts) as integers, other numbers with four
-    significant digits, None and non-finite numbers as a dash, other values as text."""
+    significant digits (seven when four would round them to a whole number), None and non-finite numbers as a dash, other values as text."""
     if value is None:
         return DASH
     if isinstance(value, bool):
@@ -24,7 +24,10 @@ def format_number(value: object) -> str:
             return DASH
         if value.is_integer() and abs(value) < 1e15:
             return str(int(value))
-        return f"{value:.{SIGNIFICANT}g}"
+        text = f"{value:.{SIGNIFICANT}g}"
+        if float(text).is_integer():  # 0.99998 is not 1: show the digits that differ
+            text = f"{value:.{SIGNIFICANT + 3}g}"
+        return text
     return str(value)
 
 

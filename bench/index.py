@@ -112,13 +112,16 @@ def _connect(out_dir: Path) -> sqlite3.Connection:
     return connection
 
 
-def _rows(record: RunRecord, folder: Path) -> tuple[tuple[object, ...], list[tuple[object, ...]]]:
+Row = tuple[object, ...]
+
+
+def _rows(record: RunRecord, folder: Path) -> tuple[Row, list[Row]]:
     meta = record.metadata
-    run = (record.run_id, record.started_utc, record.procedure, record.bench,
+    run: Row = (record.run_id, record.started_utc, record.procedure, record.bench,
            str(record.outcome), record.reason, str(folder.resolve()), record.seed,
            int(record.simulated), record.bus, meta.dut, meta.operator, meta.station, meta.host,
            record.software_version, meta.git_commit)
-    measurements = [(record.run_id, name, m.value, m.unit, m.low, m.high,
+    measurements: list[Row] = [(record.run_id, name, m.value, m.unit, m.low, m.high,
                      None if m.passed is None else int(m.passed))
                     for name, m in record.measurements.items()]
     return run, measurements

@@ -53,7 +53,7 @@ def read_record(folder: RunFolder) -> RunRecord:
 
 def run_folders(out_dir: Path) -> list[FolderRun]:
     """Every run folder under `out_dir` (a folder with a readable results.json), by name."""
-    runs = []
+    runs: list[FolderRun] = []
     if not out_dir.is_dir():
         return runs
     for path in sorted(p for p in out_dir.iterdir() if p.is_dir()):

@@ -98,8 +98,8 @@ class CableRig:
         self.target_m = self.positions_m()
         self.pose_m: Array | None = None
         """Last valid tracked end-effector position (m), None before the first one."""
-        self.signals: dict[str, float | bool | str] = dict.fromkeys(self._signal_names(extra_signals),
-                                                       math.nan)
+        self.signals: dict[str, float | bool | str] = dict.fromkeys(
+            self._signal_names(extra_signals), math.nan)
         self.signals["tracker_valid"] = False  # a flag: no valid frame yet (or no tracker)
         self._frames: list[tuple[float, float, float]] = []
         self._collect = False

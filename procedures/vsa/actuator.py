@@ -8,7 +8,8 @@ position loop (procedures.vsa.position_loop); a motor can instead take an open-l
 (maximum activation, braking, ramps).
 
 Every cycle records the signals below (SI); `phase` names the step a procedure is in
-(`Phase`, recorded as its lower-case name). A link angle beyond `link_limit_rad` aborts the run before the hard stops.
+(`Phase`, recorded as its lower-case name). A link angle beyond `link_limit_rad` aborts the
+run before the hard stops.
 """
 
 from __future__ import annotations

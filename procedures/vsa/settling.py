@@ -235,8 +235,8 @@ def run_settling(ctx: RunContext, actuator: VsaActuator, params: ActuatorParamet
     transfer = _Transfer(actuator, Compensation(actuator.model))
     runs = []
     for n, start in enumerate((top, -top)):
-        ctx.progress(low + (high - low) * (0.3 + 0.35 * n), f"settling: preset q2 {start:+.4g} -> 0 rad (maximum to minimum "
-                     "stiffness)")
+        ctx.progress(low + (high - low) * (0.3 + 0.35 * n),
+                     f"settling: preset q2 {start:+.4g} -> 0 rad (maximum to minimum stiffness)")
         runs.append(_settling_run(actuator, transfer, schedule, start, 0.0))
     return SettlingRecord(tuple(runs), schedule.band_fraction * top, schedule.band_fraction,
                           tuple(probes))

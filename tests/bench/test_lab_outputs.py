@@ -221,7 +221,7 @@ def test_view_streams_entities_and_events_to_a_viewer(tmp_path: Path) -> None:
         for line in viewer.stdout:  # wait until it listens
             if "Listening for gRPC" in line:
                 break
-        record, folder = run_procedure(
+        _, folder = run_procedure(
             RunRequest(procedure="drive-check", out_dir=tmp_path / "runs",
                        view=f"127.0.0.1:{port}"), stdin=io.StringIO(), stderr=io.StringIO())
     finally:
