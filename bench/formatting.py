@@ -12,7 +12,8 @@ SIGNIFICANT = 4
 
 def format_number(value: object) -> str:
     """Integers (and whole floats of counts) as integers, other numbers with four
-    significant digits (seven when four would round them to a whole number), None and non-finite numbers as a dash, other values as text."""
+    significant digits (seven when four would round them to a whole number), None and
+    non-finite numbers as a dash, other values as text."""
     if value is None:
         return DASH
     if isinstance(value, bool):

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
     ("_nm_per_rad", "N m/rad"), ("_rad_s2", "rad/s^2"), ("_rad_s", "rad/s"),
-    ("_m_s", "m/s"), ("_s_per_wall_s", "s/s"), ("_permille", "‰"), ("_us", "µs"), ("_rad", "rad"), ("_nm", "N m"), ("_mm", "mm"),
+    ("_m_s", "m/s"), ("_s_per_wall_s", "s/s"), ("_permille", "‰"), ("_us", "µs"),
+    ("_rad", "rad"), ("_nm", "N m"), ("_mm", "mm"),
     ("_m", "m"), ("_n", "N"), ("_s", "s"),
 )
 """Name suffix -> unit, longest first (SI, the unit in the name as the style asks)."""
