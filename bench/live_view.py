@@ -42,25 +42,35 @@ def viewer_url(view: str) -> str:
     return f"rerun+http://{address}/proxy"
 
 
-def blueprint(schema: pa.Schema) -> rrb.Blueprint:
-    """One tab per device, one time-series view per unit in it; the event log beside."""
+STATE = "state"
+"""The group of a text (state) signal, shown as a log of its changes."""
+
+
+def signal_groups(schema: pa.Schema) -> dict[str, dict[str, list[str]]]:
+    """Entity paths of the signals by device, then by unit (STATE for text signals, "1" for
+    numbers without a unit), from the signal table's schema metadata."""
     groups: dict[str, dict[str, list[str]]] = {}
     for field in schema:
         if field.name in ("cycle", "time_s"):
             continue
         metadata = {k.decode(): v.decode() for k, v in (field.metadata or {}).items()}
         device = metadata.get("device", BENCH_DEVICE)
-        unit = metadata.get("unit", "") or ("state" if pa.types.is_dictionary(field.type)
+        unit = metadata.get("unit", "") or (STATE if pa.types.is_dictionary(field.type)
                                             else "1")
         groups.setdefault(device, {}).setdefault(unit, []).append(
             entity_path(device, field.name))
+    return groups
+
+
+def blueprint(schema: pa.Schema) -> rrb.Blueprint:
+    """One tab per device, one time-series view per unit in it; the event log beside."""
     tabs = [rrb.Vertical(*(rrb.TimeSeriesView(name=f"{device} ({unit})", origin="/",
                                               contents=paths)
-                           if unit != "state" else
+                           if unit != STATE else
                            rrb.TextLogView(name=f"{device} states", origin="/",
                                            contents=paths)
                            for unit, paths in units.items()), name=device)
-            for device, units in groups.items()]
+            for device, units in signal_groups(schema).items()]
     return rrb.Blueprint(rrb.Horizontal(rrb.Tabs(*tabs),
                                         rrb.TextLogView(name="events", origin=EVENTS),
                                         column_shares=[3, 1]),

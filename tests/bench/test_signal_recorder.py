@@ -58,3 +58,26 @@ def test_trace_keeps_every_frame_and_its_direction(tmp_path: Path) -> None:
     assert trace.frames == {"tx": 7, "rx": 13}
     assert [f.is_rx for f in frames] == [i % 3 != 0 for i in range(20)]
     assert [bytes(f.data) for f in frames] == [bytes([i] * (i % 9)) for i in range(20)]
+
+
+def test_signals_are_grouped_by_device_and_unit_for_the_viewer(tmp_path: Path) -> None:
+    from bench.live_view import signal_groups
+
+    recorder = SignalRecorder(tmp_path / "s.parquet", tmp_path / "s.rrd", "run-4",
+                              devices=("motor1", "motor2"))
+    for cycle in range(1, 4):
+        recorder.record(cycle, cycle * 1e-3, {
+            "motor1_position_rad": 0.1, "motor1_torque_nm": 0.2, "motor1_target_position_rad":
+            0.1, "motor2_position_rad": 0.3, "link_rad": 0.0, "phase": "sweep",
+            "tracker_valid": True})
+    recorder.close()
+    table = pq.read_table(tmp_path / "s.parquet")
+    assert signal_groups(table.schema) == {
+        "motor1": {"rad": ["signals/motor1/motor1_position_rad",
+                           "signals/motor1/motor1_target_position_rad"],
+                   "N m": ["signals/motor1/motor1_torque_nm"]},
+        "motor2": {"rad": ["signals/motor2/motor2_position_rad"]},
+        "bench": {"rad": ["signals/bench/link_rad"], "state": ["signals/bench/phase"],
+                  "1": ["signals/bench/tracker_valid"]}}
+    assert table.column("phase").to_pylist() == ["sweep"] * 3
+    assert table.column("tracker_valid").to_pylist() == [True] * 3
