@@ -13,12 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from matplotlib.figure import Figure
 from pydantic import Field
 
 from models.fits import fit_line, slope_interval95
 from procedures.base import Measurement, Procedure, ProcedureParameters, RunContext
-from procedures.reporting import ReportSection
+from procedures.reporting import ReportSection, new_figure
 from protocols.cia402 import Mode, State
 
 
@@ -85,7 +84,7 @@ class DriveCheck(Procedure):
         """Position against set-point, velocity and torque of every drive over the check."""
         if not self._rows:
             return ()
-        figure = Figure(figsize=(9, 9))
+        figure = new_figure(figsize=(9, 9))
         axes = figure.subplots(4, 1, sharex=True)
         times = np.array(self._times_s)
         for name in {key.rsplit("_position_rad", 1)[0] for key in self._rows[0]

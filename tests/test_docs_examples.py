@@ -14,6 +14,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -55,7 +56,7 @@ def readme_examples() -> list[str]:
     lines = []
     for line in (ROOT / "README.md").read_text().splitlines():
         if line.startswith("    ") and ("bench " in line.split("#")[0]):
-            command = line.split("  #")[0].strip()
+            command = re.split(r"\s+#\s", line)[0].strip()
             if command.startswith(("bench ", "pip install")):
                 lines.append(command)
     return lines
@@ -115,7 +116,9 @@ def test_every_example_runs_as_written(tmp_path: Path) -> None:
         if argv[0] == "sim":
             _sim(argv, tmp_path)
             continue
+        started = time.perf_counter()
         done = _bench(argv, tmp_path)
+        print(f"{time.perf_counter() - started:6.1f} s  {example}")  # shown with -s
         assert "Traceback" not in done.stderr, example
         if argv[0] == "run":  # a run of a short schedule may FAIL a limit: it still ran
             assert done.returncode in (0, 1), f"{example}: {done.stderr}"

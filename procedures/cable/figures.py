@@ -11,14 +11,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.patches import Ellipse
 from numpy.typing import NDArray
 
 from models.cable_robot import CableRobotParams, pulley_positions, rail_directions, vertices
+from procedures.reporting import new_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 Array = NDArray[np.float64]
 
@@ -44,6 +46,8 @@ class ConfigurationView:
 def _ellipse(ax: object, centre_mm: Array, k_n_per_m: Array, *, color: str, style: str,
              arrows: bool) -> None:
     """Stiffness ellipse of K at centre (mm), to scale; principal-axis arrows if asked."""
+    from matplotlib.patches import Ellipse
+
     lam, vec = np.linalg.eigh(k_n_per_m)
     semi = lam * 1e-3 * ELLIPSE_MM_PER_N_PER_MM
     angle = float(np.degrees(np.arctan2(vec[1, 1], vec[0, 1])))
@@ -117,7 +121,7 @@ def configurations(params: CableRobotParams, views: Sequence[ConfigurationView],
                    columns: int = 3) -> Figure:
     """A grid of configurations, `columns` per row."""
     rows = -(-len(views) // columns)
-    figure = Figure(figsize=(4.2 * columns, 4.2 * rows))
+    figure = new_figure(figsize=(4.2 * columns, 4.2 * rows))
     for n, view in enumerate(views, start=1):
         draw_configuration(figure.add_subplot(rows, columns, n), params, view)
     figure.tight_layout(rect=(0.0, 0.08 / rows, 1.0, 1.0))
@@ -136,7 +140,7 @@ class SliderPlan(Protocol):
 
 def slider_trajectories(plans: Sequence[SliderPlan]) -> Figure:
     """Slider positions (mm) against time of each plan, l1 and l2 of every side."""
-    figure = Figure(figsize=(11, 6))
+    figure = new_figure(figsize=(11, 6))
     styles = {"raw": (":", 1.0), "velocity-limited": ("-", 1.6), "soft": ("--", 1.2)}
     colours = ("tab:blue", "tab:orange", "tab:green")
     for row, (label, attribute) in enumerate((("l_i1 (cable anchor)", "l1_m"),
@@ -167,7 +171,7 @@ class TrackedRun:
 
 def tracked_circles(runs: Sequence[TrackedRun]) -> Figure:
     """Commanded against tracked paths (mm), and the tracking error along the path."""
-    figure = Figure(figsize=(11, 5))
+    figure = new_figure(figsize=(11, 5))
     path_ax = figure.add_subplot(1, 2, 1)
     error_ax = figure.add_subplot(1, 2, 2)
     commanded = runs[0].commanded_m * 1e3
@@ -211,7 +215,7 @@ class LineOfSpring(Protocol):
 def calibration_fits(points: Sequence[CalibrationPoint],
                      fits: Sequence[LineOfSpring]) -> Figure:
     """Force against cable length per cable, up and down passes, fitted line, residuals."""
-    figure = Figure(figsize=(4.0 * len(fits), 6))
+    figure = new_figure(figsize=(4.0 * len(fits), 6))
     for n, fit in enumerate(fits):
         ax = figure.add_subplot(2, len(fits), n + 1)
         residual_ax = figure.add_subplot(2, len(fits), len(fits) + n + 1)

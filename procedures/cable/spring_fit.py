@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import stats
 
 from models.fits import fit_line
 
@@ -44,6 +43,8 @@ def fit_spring(cable: int, length_mm: ArrayLike, force_n: ArrayLike,
                up_force_n: ArrayLike, down_force_n: ArrayLike) -> SpringFit:
     """Fit cable `cable` (1-3) from lengths rho (mm) and forces (N) of every step; up and
     down forces (N) are the passes' readings at the shared set-points, in the same order."""
+    from scipy import stats  # imported on the first fit: `bench show` does not pay for it
+
     rho = np.asarray(length_mm, dtype=float)
     force = np.asarray(force_n, dtype=float)
     centre = float(rho.mean())
