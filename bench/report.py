@@ -42,7 +42,9 @@ _STYLE = """
                         font-size: 8pt; color: #666; } }
 body { font-family: "DejaVu Sans", system-ui, sans-serif; margin: 2em auto; max-width: 70em;
        color: #222; line-height: 1.35; }
-@media print { body { margin: 0; max-width: none; font-size: 9pt; } }
+@media print { body { margin: 0; max-width: none; font-size: 9pt; }
+               table { font-size: 7pt; max-width: 100%; }
+               th, td { padding: 0.1em 0.3em; } }
 h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em;
      margin-top: 1.6em; }
 h1, h2, h3, caption { break-after: avoid; page-break-after: avoid; }

@@ -259,11 +259,13 @@ class StiffnessModulation(Procedure):
                 plan.pose_m, plan.stiffness_n_per_m,
                 None if fit is None else fit.stiffness_n_per_m,
                 None if fit is None else fit.unloaded_pose_m))
-        table = ReportTable(("objective / mode", "l11", "l21", "l31", "l12", "l22", "l32",
-                             "lambda1 (N/mm)", "lambda2 (N/mm)", "objective",
-                             "measured lambda1", "measured lambda2", "K error",
-                             "perturbations"),
-                            tuple(rows), "slider positions in mm")
+        table = ReportTable(("objective / mode", "l11 (mm)", "l21 (mm)", "l31 (mm)",
+                             "l12 (mm)", "l22 (mm)", "l32 (mm)", "lambda1 (N/mm)",
+                             "lambda2 (N/mm)", "objective (1 or (N/mm)^2)",
+                             "measured lambda1 (N/mm)", "measured lambda2 (N/mm)",
+                             "K error (relative)", "perturbations (directions)"),
+                            tuple(rows), "planned slider positions and stiffness, and the "
+                            "stiffness measured there")
         caption = (f"planned configurations to scale: cable anchors (blue squares), pulleys "
                    f"(red circles), predicted stiffness ellipse (red, "
                    f"{figures.ELLIPSE_MM_PER_N_PER_MM:g} mm per N/mm) with its major (green) "
