@@ -22,7 +22,8 @@ def out(tmp_path: Path) -> Path:
 
 
 @pytest.mark.parametrize(("arguments", "message"), [
-    (["--seed", "99999999999999999999999999"], "'sim.seed' = 99999999999999999999999999: must be <="),
+    (["--seed", "99999999999999999999999999"],
+     "'sim.seed' = 99999999999999999999999999: must be <="),
     (["--set", "nodes.motor1.max_torque_nm=inf"],
      "'nodes.motor1.max_torque_nm' = inf: input should be a finite number"),
     (["--set", "procedure.csp_move_rad=nan"], "'procedure.csp_move_rad' = nan: input should be a"),
