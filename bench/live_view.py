@@ -10,14 +10,20 @@ the event log beside them.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import logging
+import socket
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
+from urllib.parse import urlparse
 
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
 from bench.signal_names import BENCH_DEVICE
+
+log = logging.getLogger(__name__)
 
 TIMELINE = "bench_time"
 """The rerun timeline of every signal: bench time as a duration (simulated s in lock-step)."""
@@ -62,6 +68,17 @@ def signal_groups(schema: pa.Schema) -> dict[str, dict[str, list[str]]]:
     return groups
 
 
+def reachable(url: str, timeout_s: float = 2.0) -> bool:
+    """True when something accepts TCP connections at the host and port of `url`."""
+    parsed = urlparse(url)
+    try:
+        with socket.create_connection((parsed.hostname or "127.0.0.1",
+                                       parsed.port or DEFAULT_VIEWER_PORT), timeout_s):
+            return True
+    except OSError:
+        return False
+
+
 def blueprint(schema: pa.Schema) -> rrb.Blueprint:
     """One tab per device, one time-series view per unit in it; the event log beside."""
     tabs = [rrb.Vertical(*(rrb.TimeSeriesView(name=f"{device} ({unit})", origin="/",
@@ -77,6 +94,24 @@ def blueprint(schema: pa.Schema) -> rrb.Blueprint:
                          collapse_panels=True)
 
 
+VIEW_FLUSH_TIMEOUT_S = 5.0
+"""How long the end of a run waits for a viewer that does not take the data (s)."""
+
+
+class _Streams:
+    """The same log calls on the file's stream and, with a viewer, on the viewer's: a viewer
+    that is gone or slow never holds up or costs the file."""
+
+    def __init__(self, streams: list[rr.RecordingStream]) -> None:
+        self.streams = streams
+
+    def __getattr__(self, name: str) -> Callable[..., None]:
+        def each(*args: object, **kwargs: object) -> None:
+            for stream in self.streams:
+                getattr(stream, name)(*args, **kwargs)
+        return each
+
+
 class RerunSink:
     """Writes signals.rrd and, with `view`, streams the same data to a viewer."""
 
@@ -84,14 +119,24 @@ class RerunSink:
                  view: str | None = None) -> None:
         self.devices = tuple(devices)
         self.view_url = None if view is None else viewer_url(view)
-        self._stream = rr.RecordingStream("stiffbench", recording_id=run_id,
-                                          send_properties=False)
-        if view == SPAWN:
-            self._stream.spawn(port=DEFAULT_VIEWER_PORT, connect=False)
-        sinks: list[rr.FileSink | rr.GrpcSink] = [rr.FileSink(rrd_path)]
+        self._file = rr.RecordingStream("stiffbench", recording_id=run_id,
+                                        send_properties=False)
+        self._file.set_sinks(rr.FileSink(rrd_path))
+        streams = [self._file]
+        self._viewer: rr.RecordingStream | None = None
         if self.view_url is not None:
-            sinks.append(rr.GrpcSink(self.view_url))
-        self._stream.set_sinks(*sinks)
+            viewer = rr.RecordingStream("stiffbench", recording_id=run_id,
+                                        send_properties=False)
+            if view == SPAWN:
+                viewer.spawn(port=DEFAULT_VIEWER_PORT, connect=False)
+            if reachable(self.view_url):
+                viewer.set_sinks(rr.GrpcSink(self.view_url))
+                self._viewer = viewer
+                streams.append(viewer)
+            else:
+                log.warning("no rerun viewer answers at %s: recording to %s only",
+                            self.view_url, rrd_path.name)
+        self._stream: Any = _Streams(streams)
         self._stream.send_recording_name(run_id)
         self._blueprint_sent = False
         self._last_state: dict[str, str | None] = {}
@@ -136,9 +181,16 @@ class RerunSink:
         self._stream.log(EVENTS, rr.TextLog(text, level=level))
 
     def close(self) -> None:
-        """Push everything to the file (and viewer) and close them."""
-        self._stream.flush()
-        self._stream.disconnect()
+        """Push everything to the file and close it; give a viewer VIEW_FLUSH_TIMEOUT_S."""
+        self._file.flush()
+        self._file.disconnect()
+        if self._viewer is not None:
+            try:
+                self._viewer.flush(timeout_sec=VIEW_FLUSH_TIMEOUT_S)
+            except Exception as error:  # the viewer went away: the file has everything
+                log.warning("viewer at %s did not take the recording: %s", self.view_url,
+                            error)
+            self._viewer.disconnect()
 
 
 def rebuild_recording(table: pa.Table, rrd_path: Path, run_id: str) -> None:
