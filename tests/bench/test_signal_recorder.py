@@ -81,3 +81,18 @@ def test_signals_are_grouped_by_device_and_unit_for_the_viewer(tmp_path: Path) -
                   "1": ["signals/bench/tracker_valid"]}}
     assert table.column("phase").to_pylist() == ["sweep"] * 3
     assert table.column("tracker_valid").to_pylist() == [True] * 3
+
+
+def test_a_viewer_that_does_not_answer_costs_only_a_warning(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    import socket
+
+    with socket.socket() as probe:  # a port nobody listens on once the probe is closed
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    recorder = SignalRecorder(tmp_path / "s.parquet", tmp_path / "s.rrd", "run-5",
+                              view=str(port))
+    recorder.record(1, 1e-3, {"x_rad": 1.0})
+    recorder.close()
+    assert "no rerun viewer answers at rerun+http://127.0.0.1:" in caplog.text
+    assert pq.read_table(tmp_path / "s.parquet").num_rows == 1
