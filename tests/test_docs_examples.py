@@ -35,7 +35,7 @@ SHORT = {
     "stiffness-settling": ("procedure.hold_s=0.2",),
     "stiffness-modulation": ("procedure.settle_s=0.3", "procedure.average_s=0.3",
                              "procedure.move_speed_mm_s=40.0",
-                             "procedure.perturbation_directions=2"),
+                             "procedure.perturbation_directions=2", "procedure.n_starts=2"),
     "circle-tracking": ("procedure.n_points=40", "procedure.dt_s=0.3",
                         "procedure.max_speed_mm_s=40.0", "procedure.move_speed_mm_s=40.0",
                         "procedure.settle_s=0.3"),
