@@ -365,13 +365,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             return DiskFullError.exit_code
         print(f"bench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except Exception as error:  # a bug: still one line, and the exit code of an abort
-        from bench.index import IndexUnavailableError
-
-        if isinstance(error, IndexUnavailableError):
-            print(f"bench: error: {error}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        raise
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TextIO
 
 from bench.run_record import RunRecord
+from protocols.errors import BadInputError
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +38,7 @@ PRAGMA user_version = {SCHEMA_VERSION};
 """
 
 
-class IndexUnavailableError(Exception):
+class IndexUnavailableError(BadInputError):
     """The index cannot be read or written (locked, corrupt, not a file): one line."""
 
 

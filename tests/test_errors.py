@@ -43,10 +43,18 @@ def test_every_error_of_the_runtime_drivers_and_procedures_has_the_root(
 
 
 def test_no_hand_kept_lists_of_error_classes() -> None:
-    """`except (ConfigError, BusSpecError, ...)` style tuples are gone from the runtime."""
-    listing = re.compile(r"(BAD_INPUT|ABORTS)\s*=|except \((?:\w+Error, ){2,}")
-    offenders = [str(path.relative_to(ROOT)) for path in (ROOT / "bench").rglob("*.py")
-                 if listing.search(path.read_text(encoding="utf-8"))]
+    """`BAD_INPUT = (ConfigError, BusSpecError, ...)` or `except (ConfigError, ...)` tuples of
+    the project's own errors are gone from the runtime: the root says it."""
+    ours = {error.__name__ for error in _error_classes()}
+    tuples = re.compile(r"(?:=|except)\s*\(([\w., ]+)\)")
+    offenders = []
+    for path in (ROOT / "bench").rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        if re.search(r"\b(BAD_INPUT|ABORTS)\s*=", text):
+            offenders.append(str(path.relative_to(ROOT)))
+        for names in tuples.findall(text):
+            if len({n.strip().rsplit(".", 1)[-1] for n in names.split(",")} & ours) >= 2:
+                offenders.append(f"{path.relative_to(ROOT)}: ({names})")
     assert not offenders
 
 
