@@ -5,7 +5,8 @@ ASC rather than BLF: ASC is line-oriented text, so whatever reached the disk rea
 up to that moment. python-can's BLFWriter keeps up to 128 KiB of frames in an unwritten
 container and writes the header (object count, start and stop time) only in stop(), so a run
 that dies loses its last frames and its start time (measured: 848 of 50,000 frames lost; ASC,
-after a flush, none). ASC costs about 2.4 us per frame, BLF 1.2 us (python-can 4.6, 2 cores).
+after a flush, none). Frames are kept as tuples as they pass and formatted in one go at each
+flush (the same lines python-can's ASCWriter writes, about 3x cheaper than its per-frame path).
 """
 
 from __future__ import annotations
@@ -16,33 +17,59 @@ import can
 
 
 class TraceWriter:
-    """A MasterNetwork `on_frame` tap writing every frame to an ASC file."""
+    """A MasterNetwork `on_frame` tap writing every frame to an ASC file.
+
+    The tap only keeps each frame's fields (a tuple); the ASC lines are formatted and
+    written at `flush()`, which the runtime calls with every flush of the signals (every
+    1000 rows or 1 s), so the hot loop pays an append, not a formatted write. What was
+    flushed reads back with `can.LogReader`, also after a hard kill.
+    """
 
     def __init__(self, path: Path) -> None:
         self._writer = can.ASCWriter(path)
+        self._pending: list[tuple[float, int, int, bytes | bytearray, bool]] = []
+        self._append = self._pending.append
         self.tx_frames = 0
         self.rx_frames = 0
 
     def on_frame(self, msg: can.Message, is_tx: bool) -> None:
-        """Write one frame; a sent frame is marked Tx (python-can's is_rx flag).
-
-        Every frame goes on ASC channel 1: a trace holds one bus, and python-can would
-        otherwise read a channel number out of the trailing digits of a virtual channel name.
-        """
-        msg.channel = None
+        """Keep one frame for the next flush; a sent frame is marked Tx."""
         if is_tx:
-            msg.is_rx = False
             self.tx_frames += 1
         else:
             self.rx_frames += 1
+        if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id or msg.is_fd:
+            self.flush()  # rare frames: python-can's writer, in order with the rest
+            self._write_with_python_can(msg, is_tx)
+            return
+        self._append((msg.timestamp, msg.arbitration_id, msg.dlc, msg.data, is_tx))
+
+    def _write_with_python_can(self, msg: can.Message, is_tx: bool) -> None:
+        """Every frame goes on ASC channel 1: a trace holds one bus, and python-can would
+        otherwise read a channel number out of the trailing digits of a channel name."""
+        msg.channel = None
+        msg.is_rx = not is_tx
         self._writer.on_message_received(msg)
 
     def flush(self) -> None:
-        """Push every frame written so far to the disk."""
-        self._writer.file.flush()
+        """Write every frame kept so far and push the file to the disk."""
+        pending, writer = self._pending, self._writer
+        if pending and not writer.header_written:  # the header, from the first frame
+            timestamp, cob_id, dlc, data, is_tx = pending.pop(0)
+            first = can.Message(timestamp=timestamp, arbitration_id=cob_id,
+                                is_extended_id=False, dlc=dlc, data=bytes(data), check=False)
+            self._write_with_python_can(first, is_tx)
+        started = writer.started
+        writer.file.write("".join(
+            f"{timestamp - started if timestamp >= started else timestamp: 9.6f} 1  "
+            f"{cob_id:<15X} {'Tx' if is_tx else 'Rx'}   d {dlc:x} {data.hex(' ').upper()}\n"
+            for timestamp, cob_id, dlc, data, is_tx in pending))
+        pending.clear()
+        writer.file.flush()
 
     def close(self) -> None:
-        """Finish the file (ASC end marker)."""
+        """Write what is kept and finish the file (ASC end marker)."""
+        self.flush()
         self._writer.stop()
 
     @property

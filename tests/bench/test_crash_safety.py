@@ -82,9 +82,9 @@ def test_sigkill_leaves_a_readable_incomplete_record_that_reindex_restores(
     assert recovered["outcome"] == "INCOMPLETE" and "last flush" in recovered["reason"]
     table = pq.read_table(folder / "signals.parquet")
     assert len(table) >= len(kept) and not (folder / "signals.arrows").exists()
-    verified = subprocess.run(["rerun", "rrd", "verify", str(folder / "signals.rrd")],
-                              capture_output=True, text=True, timeout=120, check=False,
-                              env=environment)
+    verified = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "verify", str(folder / "signals.rrd")],
+        capture_output=True, text=True, timeout=120, check=False, env=environment)
     assert verified.returncode == 0, verified.stderr
     assert (folder / "report.html").exists() and (folder / "report.pdf").exists()
 

@@ -205,15 +205,13 @@ def test_a_terminal_gets_a_bar_not_lines(tmp_path: Path) -> None:
     assert stdout.getvalue() == "" and "drive-check" in stderr.getvalue()
 
 
-@pytest.mark.skipif(shutil.which("rerun", path=str(Path(sys.executable).parent)) is None,
-                    reason="the rerun binary of rerun-sdk is not installed")
 def test_view_streams_entities_and_events_to_a_viewer(tmp_path: Path) -> None:
-    rerun = str(Path(sys.executable).parent / "rerun")
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     received = tmp_path / "received.rrd"
-    viewer = subprocess.Popen([rerun, "--bind", "127.0.0.1", "--port", str(port), "--save",
+    rerun = (sys.executable, "-m", "rerun")  # rerun-sdk's command line, whatever PATH says
+    viewer = subprocess.Popen([*rerun, "--bind", "127.0.0.1", "--port", str(port), "--save",
                                str(received)], stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
     try:
@@ -227,7 +225,7 @@ def test_view_streams_entities_and_events_to_a_viewer(tmp_path: Path) -> None:
     finally:
         viewer.terminate()
         viewer.wait(timeout=30)
-    printed = subprocess.run([rerun, "rrd", "print", "-vvv", str(received)],
+    printed = subprocess.run([*rerun, "rrd", "print", "-vvv", str(received)],
                              capture_output=True, text=True, timeout=120, check=False).stdout
     assert "/signals/motor1/motor1_position_rad" in printed and "/events" in printed
     for event in ("step: CSP move", "measurement max_following_error_rad", "outcome PASS"):

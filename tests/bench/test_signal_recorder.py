@@ -2,6 +2,7 @@
 
 import math
 import subprocess
+import sys
 from pathlib import Path
 
 import can
@@ -36,8 +37,9 @@ def test_recording_opens_in_rerun(tmp_path: Path) -> None:
     for cycle in range(1, 101):
         recorder.record(cycle, cycle * 1e-3, {"x_rad": math.sin(cycle)})
     recorder.close()
-    verified = subprocess.run(["rerun", "rrd", "verify", str(tmp_path / "s.rrd")],
-                              capture_output=True, text=True, timeout=60, check=False)
+    verified = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "verify", str(tmp_path / "s.rrd")],
+        capture_output=True, text=True, timeout=60, check=False)
     assert verified.returncode == 0, verified.stderr
 
 
