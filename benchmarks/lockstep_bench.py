@@ -3,8 +3,9 @@
 The peer's scenario on StiffBench's own stack: 3 EPOS4 drives (nodes 1-3) in CST on free
 motors (rotor 1e-5 kg m^2, viscous 1e-5 N m s/rad, no Coulomb friction), a PD law on the master
 per drive, a setpoint square wave of +-0.5/1.0/1.5 rad switching every 0.5 simulated s, 1 kHz.
-The simulated devices (sim) and the master (drivers) share one python-can `virtual`
-channel and ONE thread: the master's network pumps the simulated bench whenever its own queue
+The simulated devices (sim) and the master (drivers) share one in-process channel (the
+`direct` interface an in-process run uses; `interface="virtual"` for python-can's) and ONE
+thread: the master's network pumps the simulated bench whenever its own queue
 is empty. Per cycle: SYNC, 6 TPDOs (TPDO1 statusword+position+torque, TPDO2 velocity), 3 RPDOs
 (controlword+target torque+target position) — the same 10 frames as the peer (DLCs 0/8/4/8
 against the peer's 0/6/4/4).
@@ -60,9 +61,10 @@ class StiffbenchLockstep:
     name = "stiffbench"
     kind = "lockstep"
 
-    def __init__(self, channel: str, *, trace: bool = False) -> None:
-        self.sim_bus = can.Bus(interface="virtual", channel=channel)
-        self.master_bus = can.Bus(interface="virtual", channel=channel)
+    def __init__(self, channel: str, *, trace: bool = False, interface: str = "direct") -> None:
+        self.interface = interface
+        self.sim_bus = can.Bus(interface=interface, channel=channel)
+        self.master_bus = can.Bus(interface=interface, channel=channel)
         plant = FreeMotorPlant([MOTOR] * len(NODE_IDS))
         devices = [VirtualEpos4(nid, i, increments_per_rev=UNITS.increments_per_rev,
                                 rated_torque_uNm=UNITS.rated_torque_uNm,
@@ -110,7 +112,8 @@ class StiffbenchLockstep:
         worst = max((abs(self.traces[nid][k] - setpoint_rad(k, nid))
                      for nid in NODE_IDS for k in step_ends), default=float("inf"))
         replay_cycles = min(n, 2000)
-        replay = StiffbenchLockstep(f"{self.sim_bus.channel_info}-replay")
+        replay = StiffbenchLockstep(f"{self.sim_bus.channel_info}-replay",
+                                    interface=self.interface)
         try:
             for _ in range(replay_cycles):
                 replay.cycle()
