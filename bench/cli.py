@@ -1,5 +1,5 @@
-"""The `bench` command: list and show procedures, serve a simulated bench, run procedures,
-list, compare, report and reindex runs.
+"""The `bench` command: list and show procedures, serve a simulated bench, run procedures
+and sweeps of them, list, compare, report and reindex runs.
 
 Exit codes: 0 PASS, 1 FAIL (a limit failed), 2 bad input, 3 aborted (fault, lost node,
 interrupt, disk full). Every error is one line on stderr naming the problem, never a
@@ -53,6 +53,12 @@ def _out_argument(parser: argparse.ArgumentParser) -> None:
                         help="folder of run folders (default: runs)")
 
 
+def _index_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--index", metavar="URL|FILE",
+                        help="run index: postgresql://USER@HOST/DB or a SQLite file (default: "
+                             "[archive] url of the user config, else OUT/index.sqlite)")
+
+
 def _date(text: str) -> datetime:
     try:
         parsed = datetime.fromisoformat(text)
@@ -66,6 +72,8 @@ EXAMPLES = """examples:
   bench show drive-check
   bench run drive-check --dut SN-0042 --operator ada
   bench run spring-calibration --set procedure.steps=5
+  bench sweep drive-check --grid procedure.csp_move_rad=0.5,1.0 --seeds 2
+  bench runs --sweep drive-check-0123456789
   bench runs --procedure drive-check --outcome PASS
   bench compare RUN_A RUN_B
   bench compare RUN --against last
@@ -99,7 +107,35 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--view", nargs="?", const="spawn", metavar="URL",
                      help="stream the run live to a rerun viewer: spawn one, or connect to "
                           "URL (rerun+http://HOST:PORT/proxy, HOST:PORT or PORT)")
+    _index_argument(run)
     _config_arguments(run)
+    sweep = commands.add_parser(
+        "sweep", help="run a procedure over a grid, random samples and seeds on Dask",
+        description="Every point is an independent lock-step simulated run with its own run "
+                    "folder; a rerun of the same sweep runs only the points it lacks.")
+    sweep.add_argument("target", metavar="PROCEDURE|SWEEP.toml",
+                       help="procedure name, or a sweep TOML file (bench.sweep.design)")
+    sweep.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                       help="grid over a config key (values TOML literals); repeatable")
+    sweep.add_argument("--sample", action="append", default=[], metavar="KEY=DIST",
+                       help="random key: uniform(a,b), loguniform(a,b), normal(mean,std)")
+    sweep.add_argument("--samples", type=int, help="random draws of the --sample keys (1)")
+    sweep.add_argument("--seeds", type=int, help="seeds 0 .. N-1 per point (1)")
+    sweep.add_argument("--design-seed", type=int, help="seed of the random draws (0)")
+    sweep.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a config value of every point (TOML literal)")
+    sweep.add_argument("--config", type=Path, help="TOML config merged over the bench default")
+    sweep.add_argument("--id", dest="sweep_id", help="name of the sweep (default: derived "
+                                                     "from the design and the config file)")
+    sweep.add_argument("--workers", type=int, help="worker processes of the local cluster "
+                                                   "(default: one per core)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run on an existing Dask cluster instead of a local one")
+    sweep.add_argument("--point-reports", action="store_true",
+                       help="render every point's report.html/.pdf too (slower; by default "
+                            "`bench report RUN` renders one from its folder when wanted)")
+    _out_argument(sweep)
+    _index_argument(sweep)
     runs = commands.add_parser("runs", help="list past runs (filters combine)")
     _out_argument(runs)
     runs.add_argument("--procedure", help="only runs of this procedure")
@@ -107,6 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     runs.add_argument("--outcome", type=str.upper, choices=OUTCOMES, help="only this outcome")
     runs.add_argument("--since", type=_date, help="started on or after (YYYY-MM-DD[THH:MM])")
     runs.add_argument("--until", type=_date, help="started on or before (YYYY-MM-DD[THH:MM])")
+    runs.add_argument("--sweep", metavar="ID", help="only the runs of this sweep")
+    _index_argument(runs)
     compare = commands.add_parser("compare", help="two runs side by side: measurements, "
                                                   "differences, significance at 95 %%")
     compare.add_argument("runs", nargs="+", metavar="RUN",
@@ -114,12 +152,15 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--against", choices=("last",),
                          help="last: compare RUN with the last PASS of its procedure and DUT")
     _out_argument(compare)
+    _index_argument(compare)
     report = commands.add_parser("report", help="rebuild report.html and report.pdf of a run")
     report.add_argument("run", metavar="RUN", help="run folder or run id")
     _out_argument(report)
-    reindex = commands.add_parser("reindex", help="recover killed runs' folders and rebuild "
-                                                  "OUT/index.sqlite from the run folders")
+    reindex = commands.add_parser("reindex", help="recover killed runs' folders and fill the "
+                                                  "index (OUT/index.sqlite or the archive) "
+                                                  "from the run folders")
     _out_argument(reindex)
+    _index_argument(reindex)
     return parser
 
 
@@ -174,14 +215,17 @@ def _runs(args: argparse.Namespace) -> int:
     from bench.recovery import run_folders
 
     out_dir: Path = args.out
-    wanted = index.RunFilter(args.procedure, args.dut, args.outcome, args.since, args.until)
+    wanted = index.RunFilter(args.procedure, args.dut, args.outcome, args.since, args.until,
+                             args.sweep)
     try:
-        indexed = {run.run_id: run for run in index.list_runs(out_dir)}
+        indexed = {run.key: run for run in index.list_runs(out_dir, args.index,
+                                                           sweep=args.sweep)}
     except index.IndexUnavailableError as error:
         print(f"bench: warning: {error}; listing the run folders instead "
               f"(`bench reindex --out {out_dir}` rebuilds the index)", file=sys.stderr)
         indexed = {}
-    folders = {run.record.run_id: run for run in run_folders(out_dir)}
+    folders = {index.run_key(run.record.run_id, run.record.started_utc): run
+               for run in run_folders(out_dir)}
     rows, unindexed = [], 0
     for run_id in sorted(set(indexed) | set(folders),
                          key=lambda r: (indexed[r].started_utc if r in indexed
@@ -196,7 +240,8 @@ def _runs(args: argparse.Namespace) -> int:
                 record.run_id, record.started_utc, record.procedure, record.bench,
                 str(record.outcome), record.reason, str(found.folder.path),
                 record.metadata.dut, record.metadata.operator,
-                sum(m.passed is True for m in limited), len(limited))
+                sum(m.passed is True for m in limited), len(limited), record.metadata.sweep,
+                record.metadata.station, record.metadata.host)
         elif entry is not None and found is not None and entry.outcome != str(
                 found.record.outcome):
             entry = index.IndexedRun(**{**entry.__dict__, "outcome": str(found.record.outcome),
@@ -234,40 +279,86 @@ def resolve_run(reference: str, out_dir: Path) -> RunFolder:
                           f"nor a run id in {out_dir})")
 
 
-def _last_pass(record: RunRecord, out_dir: Path) -> RunFolder:
+def _archived(out_dir: Path, index_location: str | None, **where: str
+              ) -> list[tuple[RunRecord, str]]:
+    """Runs the index holds (record, folder); none, with a warning, when it is unavailable."""
+    from bench import index
+
+    try:
+        return index.archived_records(out_dir, index_location, **where)
+    except index.IndexUnavailableError as error:
+        print(f"bench: warning: {error}; comparing from the run folders only", file=sys.stderr)
+        return []
+
+
+def _from_folder_or_archive(record: RunRecord, folder: str) -> tuple[RunRecord, Path]:
+    """A run the index found: its folder's record where the folder is here, else the
+    index's (measurements and metadata; no signals to overlay)."""
+    from bench.recovery import read_record
+    from bench.run_folder import RunFolder
+
+    path = Path(folder)
+    if folder and (path / "results.json").is_file():
+        return read_record(RunFolder(path)), path
+    return record, path
+
+
+def _named_run(reference: str, out_dir: Path, index_location: str | None
+               ) -> tuple[RunRecord, Path]:
+    """A RUN argument's record and folder: a folder, a run id under `out_dir`, or a run id
+    in the index (the newest of that id)."""
+    from bench.recovery import read_record
+
+    try:
+        folder = resolve_run(reference, out_dir)
+    except UnknownRunError:
+        found = _archived(out_dir, index_location, run_id=reference)
+        if not found:
+            raise
+        return _from_folder_or_archive(*found[-1])
+    return read_record(folder), folder.path
+
+
+def _last_pass(record: RunRecord, out_dir: Path, index_location: str | None
+               ) -> tuple[RunRecord, Path]:
+    from bench.index import run_key
     from bench.recovery import run_folders
 
-    earlier = [run for run in run_folders(out_dir)
-               if run.record.procedure == record.procedure and run.record.outcome == "PASS"
-               and run.record.metadata.dut == record.metadata.dut
-               and run.record.run_id != record.run_id
-               and run.record.started_utc <= record.started_utc]
-    if not earlier:
+    def earlier(other: RunRecord) -> bool:
+        return (other.procedure == record.procedure and other.outcome == "PASS"
+                and other.metadata.dut == record.metadata.dut
+                and run_key(other.run_id, other.started_utc)
+                != run_key(record.run_id, record.started_utc)
+                and other.started_utc <= record.started_utc)
+
+    candidates = {run_key(r.run_id, r.started_utc): (r, folder) for r, folder in _archived(
+        out_dir, index_location, procedure=record.procedure, outcome="PASS") if earlier(r)}
+    candidates.update({run_key(run.record.run_id, run.record.started_utc):
+                       (run.record, str(run.folder.path))
+                       for run in run_folders(out_dir) if earlier(run.record)})
+    if not candidates:
         raise UnknownRunError(f"no earlier PASS of {record.procedure} for DUT "
-                              f"{record.metadata.dut or '(none)'} in {out_dir}")
-    return max(earlier, key=lambda run: (run.record.started_utc, run.record.run_id)).folder
+                              f"{record.metadata.dut or '(none)'} in {out_dir} or its index")
+    best = max(candidates.values(), key=lambda found: (found[0].started_utc, found[0].run_id))
+    return _from_folder_or_archive(*best)
 
 
 def _compare(args: argparse.Namespace) -> int:
     from bench.compare import compare, comparison_path, comparison_text, write_comparison
-    from bench.recovery import read_record
 
     if args.against is None and len(args.runs) != 2:
         raise UnknownRunError("compare takes two runs (RUN_A RUN_B), or one with --against")
     if args.against is not None and len(args.runs) != 1:
         raise UnknownRunError("compare --against last takes one run")
+    record_b, folder_b = _named_run(args.runs[-1], args.out, args.index)
     if args.against is None:
-        folder_a, folder_b = (resolve_run(r, args.out) for r in args.runs)
-        record_a, record_b = read_record(folder_a), read_record(folder_b)
+        record_a, folder_a = _named_run(args.runs[0], args.out, args.index)
     else:
-        folder_b = resolve_run(args.runs[0], args.out)
-        record_b = read_record(folder_b)
-        folder_a = _last_pass(record_b, args.out)
-        record_a = read_record(folder_a)
+        record_a, folder_a = _last_pass(record_b, args.out, args.index)
     rows = compare(record_a, record_b)
     print(comparison_text(record_a, record_b, rows))
-    path = write_comparison(comparison_path(args.out, folder_a, folder_b), record_a,
-                            record_b, rows, (folder_a.path, folder_b.path))
+    path = write_comparison(comparison_path(args.out, record_a, record_b), record_a, record_b,
+                            rows, (folder_a, folder_b))
     print(f"comparison report {path.resolve()}")
     return EXIT_PASS
 
@@ -281,15 +372,17 @@ def _report(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
-def _reindex(out_dir: Path) -> int:
+def _reindex(out_dir: Path, index_location: str | None) -> int:
+    from bench.archive import archive_location
     from bench.recovery import reindex
 
-    done = reindex(out_dir)
+    done = reindex(out_dir, index_location)
     if done.set_aside is not None:
         print(f"unreadable index moved to {done.set_aside}")
     for run_id in done.recovered:
         print(f"recovered {run_id} as INCOMPLETE")
-    print(f"indexed {done.indexed} run(s) in {out_dir / 'index.sqlite'}")
+    print(f"indexed {done.indexed} run(s) in "
+          f"{archive_location(out_dir, index_location).describe()}")
     return EXIT_PASS
 
 
@@ -311,7 +404,7 @@ def _run(args: argparse.Namespace) -> int:
     request = RunRequest(procedure=args.procedure, config_file=args.config,
                          sets=tuple(args.sets), bus=args.bus, out_dir=args.out,
                          seed=args.seed, realtime=args.realtime, dut=args.dut,
-                         operator=args.operator, view=args.view)
+                         operator=args.operator, view=args.view, index=args.index)
     record, folder = run_procedure(request, stdin=sys.stdin, stderr=sys.stderr,
                                    stdout=sys.stdout)
     if record.measurements:
@@ -322,6 +415,39 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_CODES[record.outcome]
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from bench.sweep.command import SweepRequest, outcome_line, run_sweep
+    from bench.sweep.coverage import coverage
+    from bench.sweep.design import design_from_file, design_from_options, with_options
+    from bench.sweep.report import coverage_table
+
+    options = {"sets": args.sets, "grid": args.grid, "sample": args.sample,
+               "samples": args.samples, "seeds": args.seeds, "design_seed": args.design_seed}
+    if args.target.endswith(".toml") or Path(args.target).is_file():
+        design = with_options(design_from_file(Path(args.target)), **options)
+    else:
+        design = design_from_options(args.target, **{
+            **options, "samples": args.samples or 1, "seeds": args.seeds or 1,
+            "design_seed": args.design_seed or 0})
+    if args.workers is not None and args.workers < 1:
+        raise UnknownRunError(f"--workers {args.workers}: must be >= 1")
+    request = SweepRequest(design, config_file=args.config, out_dir=args.out,
+                           sweep_id=args.sweep_id, workers=args.workers,
+                           scheduler=args.scheduler, index=args.index,
+                           point_reports=args.point_reports,
+                           command=" ".join(["bench", *sys.argv[1:]]))
+    outcome = run_sweep(request, sys.stdout)
+    found = coverage(outcome.rows)
+    if found and not outcome.interrupted:
+        from bench.formatting import text_table
+
+        table = coverage_table(found)
+        print(text_table(table.header, list(table.rows), numeric=[
+            False, False, False, True, True, True, False, False]))
+    print(outcome_line(outcome))
+    return outcome.exit_code
+
+
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "list":
         return _list()
@@ -329,12 +455,14 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _show(args.procedure)
     if args.command == "runs":
         return _runs(args)
+    if args.command == "sweep":
+        return _sweep(args)
     if args.command == "compare":
         return _compare(args)
     if args.command == "report":
         return _report(args)
     if args.command == "reindex":
-        return _reindex(args.out)
+        return _reindex(args.out, args.index)
     if args.command == "sim":
         from bench.session import serve_sim
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bench.formatting import DASH, format_uncertainty, text_table
-from bench.run_folder import RunFolder, write_atomic
+from bench.run_folder import write_atomic
 from bench.run_record import MeasurementResult, RunRecord
 
 MAX_OVERLAID_SIGNALS = 6
@@ -182,7 +182,7 @@ def write_comparison(path: Path, a: RunRecord, b: RunRecord,
     return path
 
 
-def comparison_path(out_dir: Path, a: RunFolder, b: RunFolder) -> Path:
+def comparison_path(out_dir: Path, a: RunRecord, b: RunRecord) -> Path:
     """Where the comparison report of A and B goes: OUT/comparisons/A--B.html."""
     return out_dir / "comparisons" / f"{a.run_id}--{b.run_id}.html"
 

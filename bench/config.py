@@ -89,6 +89,8 @@ class RunSection(StrictModel):
     """Who ran it; `--operator` sets it."""
     station: str = ""
     """Which bench or lab station it ran on."""
+    sweep: str = ""
+    """The sweep the run is a point of (`bench sweep` sets it); "" for a run of its own."""
 
 
 class OpenSection(BaseModel):

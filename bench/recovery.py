@@ -1,5 +1,5 @@
 """Run folders as the source of truth: find them, recover the ones a kill left behind, and
-rebuild the index from them (`bench reindex`).
+fill the index from them (`bench reindex`), the local SQLite file or a shared archive.
 
 A folder whose results.json says RUNNING while no process holds its lock was left by a run
 that died (SIGKILL, power loss). Recovering it turns its signal stream into signals.parquet
@@ -16,6 +16,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bench import index
+from bench.archive import ArchiveLocation, archive_location
 from bench.run_folder import RunFolder, write_atomic
 from bench.run_record import Outcome, RunRecord
 
@@ -96,16 +97,18 @@ def recover(folder: RunFolder) -> RunRecord:
     return record
 
 
-def _set_aside(out_dir: Path) -> Path | None:
-    """Move an unreadable index file out of the way; returns where it went."""
-    path = out_dir / index.INDEX_NAME
+def _set_aside(location: ArchiveLocation) -> Path | None:
+    """Move an unreadable SQLite index file out of the way; returns where it went."""
+    if location.kind != "sqlite":
+        return None
+    path = location.path
     if path.is_dir():
         raise index.IndexUnavailableError(f"{path} is a folder, not an index file: remove or "
                                      "rename it, then `bench reindex` again")
     if not path.exists():
         return None
     try:
-        index.list_runs(out_dir)
+        index.list_runs(path.parent, str(path))
         return None
     except index.IndexUnavailableError as error:
         if "locked" in str(error):
@@ -124,8 +127,9 @@ class Reindexed:
     set_aside: Path | None
 
 
-def reindex(out_dir: Path) -> Reindexed:
-    """Recover dead runs' folders and rebuild OUT/index.sqlite from every run folder."""
+def reindex(out_dir: Path, index_location: str | None = None) -> Reindexed:
+    """Recover dead runs' folders and fill the index (OUT/index.sqlite, or where
+    `index_location`, else the user config, says) from every run folder."""
     runs = run_folders(out_dir)
     recovered = []
     records = []
@@ -135,6 +139,7 @@ def reindex(out_dir: Path) -> Reindexed:
             record = recover(run.folder)
             recovered.append(record.run_id)
         records.append((record, run.folder.path))
-    aside = _set_aside(out_dir)
-    count = index.add_runs(out_dir, records) if records or aside else 0
+    location = archive_location(out_dir, index_location)
+    aside = _set_aside(location)
+    count = index.add_runs(out_dir, records, location.target) if records or aside else 0
     return Reindexed(count, tuple(recovered), aside)

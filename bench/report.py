@@ -278,9 +278,11 @@ def render_files(folder: RunFolder, record: RunRecord, sections: Sequence[Stored
 
 
 def write_reports(folder: RunFolder, record: RunRecord,
-                  sections_of: Callable[[], tuple[ReportSection, ...]]) -> None:
-    """Keep the procedure's sections in the folder, then write report.html and report.pdf;
-    a procedure whose sections fail still gets the summary page."""
+                  sections_of: Callable[[], tuple[ReportSection, ...]],
+                  render: bool = True) -> None:
+    """Keep the procedure's sections in the folder, then write report.html and report.pdf
+    (unless not `render`: `bench report RUN` renders them from the folder later); a
+    procedure whose sections fail still gets the summary page."""
     note = ""
     try:
         stored = store_sections(folder.path, sections_of())
@@ -288,6 +290,8 @@ def write_reports(folder: RunFolder, record: RunRecord,
         log.exception("report sections of %s failed", record.procedure)
         stored = [StoredSection("Report incomplete",
                                 f"the procedure's figures failed: {error}", (), ())]
+    if not render:
+        return
     if record.outcome in (Outcome.RUNNING, Outcome.INCOMPLETE):
         note = "This run did not finish: the report shows what its folder holds."
     render_files(folder, record, stored, note)

@@ -103,14 +103,16 @@ def _number(value: object) -> float:
 
 @dataclass(frozen=True)
 class RunMetadata:
-    """Who and what a run was about: device under test, operator, station, host, and the
-    project's git commit where the software runs from a checkout ("" when unknown)."""
+    """Who and what a run was about: device under test, operator, station, host, the
+    project's git commit where the software runs from a checkout ("" when unknown), and the
+    sweep the run is a point of ("" for none)."""
 
     dut: str = ""
     operator: str = ""
     station: str = ""
     host: str = ""
     git_commit: str = ""
+    sweep: str = ""
 
 
 def jsonable(value: object) -> object:

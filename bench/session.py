@@ -30,6 +30,7 @@ from typing import Any, TextIO
 import can
 
 from bench import index
+from bench.archive import archive_location
 from bench.benches.registry import BenchDefinition, Simulation, get_bench
 from bench.busspec import open_bus, parse_bus_spec
 from bench.clock import Clock, LockstepClock, RealtimeClock
@@ -82,6 +83,12 @@ class RunRequest:
     operator: str | None = None
     view: str | None = None
     """Stream to a rerun viewer: "spawn" or its gRPC URL; None for none."""
+    index: str | None = None
+    """Where the run is indexed (`--index`, see bench.archive); None: the user config's
+    [archive], else OUT/index.sqlite."""
+    render_reports: bool = True
+    """Render report.html and report.pdf at the end; a sweep's points keep only the report's
+    sections (`bench report RUN` renders them)."""
 
 
 def load_config(default_bench: str, config_file: Path | None, sets: tuple[str, ...],
@@ -209,7 +216,7 @@ def git_commit() -> str:
 def _metadata(config: RunConfig) -> RunMetadata:
     return RunMetadata(dut=config.run.dut, operator=config.run.operator,
                        station=config.run.station, host=socket.gethostname(),
-                       git_commit=git_commit())
+                       git_commit=git_commit(), sweep=config.run.sweep)
 
 
 def _metadata_sets(request: RunRequest) -> tuple[str, ...]:
@@ -240,6 +247,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
     bus_spec = request.bus if request.bus is not None else config.bench.bus
     if bus_spec is not None:
         parse_bus_spec(bus_spec)
+    archive_location(request.out_dir, request.index)  # a bad location: refused here
     check_required_nodes(entry.name, procedure_cls.required_nodes(config.procedure), config,
                          bench=definition.name,
                          served=definition.served_roles if bus_spec is None else {})
@@ -264,7 +272,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
     lock = folder.hold_lock()
     try:
         writer.start(config)
-        index.try_add_run(request.out_dir, record, folder.path, stderr)
+        index.try_add_run(request.out_dir, record, folder.path, stderr, request.index)
         procedure = procedure_cls()
         with run_log(folder.log), interrupts_raise():
             log.info("run %s: %s on %s (%s, %s), DUT %r, operator %r", record.run_id,
@@ -274,7 +282,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
                 bus_spec, request, stdin, stderr, stdout)
             with interrupts_deferred():
                 writer.finish()
-                _side_outputs(folder, record, procedure, request.out_dir, stderr)
+                _side_outputs(folder, record, procedure, request, stderr)
     finally:
         folder.release_lock(lock)
     return record, folder
@@ -319,17 +327,17 @@ class _RecordWriter:
             raise
 
 
-def _side_outputs(folder: RunFolder, record: RunRecord, procedure: Procedure, out_dir: Path,
-                  stderr: TextIO) -> None:
+def _side_outputs(folder: RunFolder, record: RunRecord, procedure: Procedure,
+                  request: RunRequest, stderr: TextIO) -> None:
     """Report and index after results.json, each on its own: a failure is logged and said
     on stderr, never losing the record."""
     try:
-        write_reports(folder, record, procedure.report_sections)
+        write_reports(folder, record, procedure.report_sections, request.render_reports)
     except Exception as error:  # the results are on disk; `bench report` rebuilds the page
         log.exception("report of %s failed", record.run_id)
         print(f"bench: warning: report not written ({type(error).__name__}: {error}); "
               f"`bench report {folder.path}` rebuilds it", file=stderr)
-    index.try_add_run(out_dir, record, folder.path, stderr)
+    index.try_add_run(request.out_dir, record, folder.path, stderr, request.index)
 
 
 class _Run:

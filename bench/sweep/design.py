@@ -178,3 +178,19 @@ def design_from_file(path: Path) -> SweepDesign:
         {k: parse_distribution(k, str(v)) for k, v in sample.items()},
         int(document.get("samples", 1)), int(document.get("seeds", 1)),
         int(document.get("design_seed", 0)))
+
+
+def with_options(design: SweepDesign, *, sets: Sequence[str], grid: Sequence[str],
+                 sample: Sequence[str], samples: int | None, seeds: int | None,
+                 design_seed: int | None) -> SweepDesign:
+    """A sweep file's design with command-line options over it: `--set`s after the file's,
+    `--grid`/`--sample` keys added (or replacing the file's), counts replaced when given."""
+    extra = design_from_options(design.procedure, sets=sets, grid=grid, sample=sample,
+                                samples=1, seeds=1, design_seed=0)
+    grids = {k: v for k, v in design.grid.items() if k not in extra.sample}
+    draws = {k: v for k, v in design.sample.items() if k not in extra.grid}
+    return SweepDesign(
+        design.procedure, (*design.sets, *extra.sets), {**grids, **extra.grid},
+        {**draws, **extra.sample}, design.samples if samples is None else samples,
+        design.seeds if seeds is None else seeds,
+        design.design_seed if design_seed is None else design_seed)

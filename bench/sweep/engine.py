@@ -18,11 +18,12 @@ import os
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from bench.sweep.design import Point, SweepDesign
+from bench.tomlwrite import quote
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +42,15 @@ class PointJob:
     parameters: dict[str, object]
     out_dir: str
     sweep_id: str
+    index: str | None = None
+    """Where the runs are indexed (see bench.archive); None: the user config's or OUT's."""
+    render_reports: bool = False
+    """Render each point's report.html and report.pdf (else `bench report RUN` does)."""
+
+    def request_sets(self) -> tuple[str, ...]:
+        """The point's `--set`s and the sweep id (`[run] sweep`, so it lands in config.toml,
+        results.json and the index; it changes no measurement)."""
+        return (*self.sets, f"run.sweep={quote(self.sweep_id)}")
 
 
 @dataclass(frozen=True)
@@ -62,8 +72,9 @@ def run_point(job: PointJob) -> PointResult:
     from bench.session import RunRequest, run_procedure
     from protocols.errors import StiffBenchError
 
-    request = RunRequest(procedure=job.procedure, sets=job.sets, seed=job.seed,
-                         out_dir=Path(job.out_dir),
+    request = RunRequest(procedure=job.procedure, sets=job.request_sets(), seed=job.seed,
+                         out_dir=Path(job.out_dir), index=job.index,
+                         render_reports=job.render_reports,
                          config_file=None if job.config_file is None else Path(job.config_file))
     try:
         record, folder = run_procedure(request, stdin=io.StringIO(), stderr=io.StringIO())
@@ -105,7 +116,8 @@ def _append(sweep_dir: Path, result: PointResult) -> None:
 @contextmanager
 def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
     """A Dask client: on the cluster at `scheduler`, else on a LocalCluster of `workers`
-    single-threaded worker processes (one per core by default), shut down on the way out."""
+    single-threaded worker processes (one per core by default) listening on loopback only,
+    shut down on the way out."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -116,7 +128,7 @@ def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
             client.close()
         return
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, dashboard_address=None,
+                           processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
                            silence_logs=logging.ERROR)
     client = Client(cluster)
     try:
@@ -126,16 +138,20 @@ def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         cluster.close()
 
 
-Progress = Callable[[int, int, PointResult], None]
-"""Called with (points done, points in all, the point just finished)."""
+Progress = Callable[[int, int, PointResult, bool], None]
+"""Called with (points done, points in all, the point just finished, whether it was kept:
+False for a point that could not run at all, e.g. its worker died; a rerun runs it again)."""
 
 
 def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id: str,
                config_file: Path | None, workers: int | None, scheduler: str | None,
-               progress: Progress) -> dict[str, PointResult]:
-    """Run every point of `design` not yet in `sweep_dir`; every point's result by key.
+               progress: Progress, index: str | None = None,
+               render_reports: bool = False) -> dict[str, PointResult]:
+    """Run every point of `design` not yet in `sweep_dir`; every kept point's result by key.
 
     Ctrl-C cancels what is still running and shuts the cluster down; what finished stays.
+    A point whose task could not run (its worker died, the package is missing on a remote
+    worker) is not kept: the progress callback hears of it and a rerun runs it again.
     """
     from distributed import as_completed
 
@@ -143,17 +159,27 @@ def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id:
     points = design.points()
     done = finished_points(sweep_dir)
     todo = [p for p in points if p.key not in done]
-    jobs = [_job(design, p, out_dir, sweep_id, config_file) for p in todo]
+    jobs = [replace(_job(design, p, out_dir, sweep_id, config_file, index),
+                    render_reports=render_reports) for p in todo]
     if jobs:
+        by_key = {j.key: j for j in jobs}
         with dask_client(workers, scheduler) as client:
-            futures = client.map(run_point, jobs, key=[f"point-{j.key}" for j in jobs],
+            futures = client.map(run_point, jobs, key=[f"point-{sweep_id}-{j.key}" for j in jobs],
                                  pure=False)
+            keys = {future.key: job.key for future, job in zip(futures, jobs, strict=True)}
             try:
                 for future in as_completed(futures):
-                    result: PointResult = future.result()
+                    try:
+                        result: PointResult = future.result()
+                    except Exception as error:  # no result at all: not kept, rerun runs it
+                        job = by_key[keys[future.key]]
+                        lost = PointResult(job.key, job.seed, job.parameters, 3, None, None,
+                                           f"not run: {type(error).__name__}: {error}")
+                        progress(len(done), len(points), lost, False)
+                        continue
                     _append(sweep_dir, result)
                     done[result.key] = result
-                    progress(len(done), len(points), result)
+                    progress(len(done), len(points), result, True)
             except BaseException:
                 client.cancel(futures)
                 raise
@@ -161,7 +187,7 @@ def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id:
 
 
 def _job(design: SweepDesign, point: Point, out_dir: Path, sweep_id: str,
-         config_file: Path | None) -> PointJob:
-    return PointJob(design.procedure, None if config_file is None else str(config_file),
+         config_file: Path | None, index: str | None) -> PointJob:
+    return PointJob(design.procedure, None if config_file is None else str(config_file.resolve()),
                     point.key, point.sets, point.seed, dict(point.parameters),
-                    str(out_dir.resolve()), sweep_id)
+                    str(out_dir.resolve()), sweep_id, index)
