@@ -72,7 +72,7 @@ EXAMPLES = """examples:
   bench show drive-check
   bench run drive-check --dut SN-0042 --operator ada
   bench run spring-calibration --set procedure.steps=5
-  bench sweep drive-check --grid procedure.csp_move_rad=0.5,1.0 --seeds 2
+  bench sweep drive-check --grid procedure.csp_move_rad=0.5,1.0
   bench runs --sweep drive-check-0123456789
   bench runs --procedure drive-check --outcome PASS
   bench compare RUN_A RUN_B

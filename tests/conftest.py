@@ -27,6 +27,8 @@ from protocols.cia402 import State, state_from_statusword
 from protocols.sdo import SdoKind, decode_sdo
 
 STATUSWORD = 0x6041
+os.environ["STIFFBENCH_CONFIG"] = str(Path(__file__).with_name("no-user-config.toml"))
+"""The tests never read the user's own config (its [archive] would send runs elsewhere)."""
 REFERENCE_DCF = (Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "epos4"
                  / "epos4_50_15_node1.dcf")
 """maxon's DCF of a real EPOS4 50/15, in the `shared/` folder beside the repository."""

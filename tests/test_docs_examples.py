@@ -47,6 +47,22 @@ NOT_RUN = {
                                     "viewer process instead",
     "pip install -e '.[test]' && bench run vsa-datasheet": "installs the package; the "
                                                            "`bench run vsa-datasheet` part runs",
+    **dict.fromkeys((
+        "bench sweep spring-calibration --seeds 40 --set procedure.steps=5",
+        "bench sweep vsa-datasheet --grid plant.harmonic_ratio=80.0,100.0,120.0",
+        "bench sweep torque-deformation --sample plant.link.test_mass_kg='uniform(3,7)' "
+        "--samples 8"),
+        "a sweep of many runs of a minute or more each; the drive-check sweep example runs, "
+        "tests/bench/sweep runs sweeps on a LocalCluster, benchmarks/sweep_coverage.py the "
+        "40-seed ones"),
+    "bench sweep vsa-datasheet --seeds 50 --scheduler tcp://SCHEDULER:8786 --out /shared/runs":
+        "needs a Dask cluster on other machines",
+    **dict.fromkeys((
+        "bench run vsa-datasheet --index postgresql://bench@archive.lab:5432/stiffbench",
+        "bench runs --index postgresql://bench@archive.lab/stiffbench --procedure "
+        "vsa-datasheet"),
+        "needs the lab's PostgreSQL server; tests/bench/test_archive.py runs the same "
+        "commands against a server it starts"),
 }
 """Example lines not run here, with the reason."""
 
