@@ -6,7 +6,9 @@ Each procedure runs as a `bench sweep` of N seeds (sim.seed 0 .. N-1) at a short
 (the one below, printed with the figures) on a LocalCluster of `--workers` processes; the
 sweep report and sweep.parquet land in OUT/sweeps/ID/. Prints, per fitted figure, how often
 its 95 % interval held the plant's truth, the Clopper-Pearson interval of that rate and the
-verdict, as a Markdown table. A rerun with the same --out reuses the finished points.
+verdict, as a Markdown table. A run that aborted (e.g. the lock-step clock's 1 s wall-time
+wait for TPDOs ran out on a loaded machine) gives no answer, so seeds are added until N
+runs finished. A rerun with the same --out reuses the finished points.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from bench.sweep.command import SweepRequest, run_sweep
-from bench.sweep.coverage import coverage
+from bench.sweep.command import SweepRequest, default_sweep_id, run_sweep
+from bench.sweep.coverage import FINISHED, coverage
 from bench.sweep.design import SweepDesign
 
 SCHEDULES: dict[str, tuple[str, ...]] = {
@@ -34,7 +36,7 @@ SCHEDULES: dict[str, tuple[str, ...]] = {
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=40)
+    parser.add_argument("--seeds", type=int, default=40, help="finished runs wanted")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("/tmp/stiffbench-coverage"))
     parser.add_argument("--procedure", action="append", choices=sorted(SCHEDULES))
@@ -42,9 +44,16 @@ def main() -> int:
     for procedure in args.procedure or list(SCHEDULES):
         sets = SCHEDULES[procedure]
         started = time.monotonic()
-        outcome = run_sweep(SweepRequest(SweepDesign(procedure, sets, seeds=args.seeds),
-                                         out_dir=args.out, workers=args.workers),
-                            io.StringIO())
+        seeds = args.seeds
+        sweep_id = default_sweep_id(SweepDesign(procedure, sets, seeds=seeds), "")
+        while True:  # more seeds until `--seeds` runs finished (an aborted run has no answer)
+            outcome = run_sweep(SweepRequest(SweepDesign(procedure, sets, seeds=seeds),
+                                             out_dir=args.out, workers=args.workers,
+                                             sweep_id=sweep_id), io.StringIO())
+            finished = sum(r.outcome in FINISHED for r in outcome.rows)
+            if finished >= args.seeds or outcome.interrupted:
+                break
+            seeds += args.seeds - finished
         wall_s = time.monotonic() - started
         outcomes = {o: sum(r.outcome == o for r in outcome.rows)
                     for o in sorted({r.outcome for r in outcome.rows})}

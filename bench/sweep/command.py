@@ -20,11 +20,12 @@ import time
 from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TextIO
 
+from bench.archive import archive_location
 from bench.config import ConfigError
 from bench.run_folder import write_atomic
 from bench.sweep.coverage import coverage
@@ -191,6 +192,11 @@ def run_sweep(request: SweepRequest, stdout: TextIO) -> SweepOutcome:
     points = design.points()
     digest = _config_digest(request.config_file)
     sweep_id = _check_id(request.sweep_id or default_sweep_id(design, digest))
+    if request.index is None and archive_location(request.out_dir).kind == "postgresql":
+        # the station's archive, named to the workers (they may have no user config)
+        request = replace(request, index=archive_location(request.out_dir).target)
+    elif request.index is not None:
+        archive_location(request.out_dir, request.index)  # a bad location: refused here
     folder = request.out_dir / SWEEPS_DIR / sweep_id
     folder.mkdir(parents=True, exist_ok=True)
     with _sweep_lock(folder):

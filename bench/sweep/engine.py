@@ -24,10 +24,17 @@ from typing import Any
 
 from bench.sweep.design import Point, SweepDesign
 from bench.tomlwrite import quote
+from protocols.errors import BadInputError
 
 log = logging.getLogger(__name__)
 
 POINTS_FILE = "points.jsonl"
+SCHEDULER_TIMEOUT_S = 10
+"""How long connecting to an existing Dask scheduler may take (s)."""
+
+
+class SchedulerUnavailableError(BadInputError):
+    """`--scheduler` names no Dask scheduler that answers."""
 
 
 @dataclass(frozen=True)
@@ -121,7 +128,11 @@ def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise SchedulerUnavailableError(f"cannot reach the Dask scheduler at {scheduler}: "
+                                            f"{error}") from None
         try:
             yield client
         finally:
@@ -175,11 +186,12 @@ def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id:
                         job = by_key[keys[future.key]]
                         lost = PointResult(job.key, job.seed, job.parameters, 3, None, None,
                                            f"not run: {type(error).__name__}: {error}")
-                        progress(len(done), len(points), lost, False)
+                        progress(len(points) - len(by_key), len(points), lost, False)
                         continue
                     _append(sweep_dir, result)
                     done[result.key] = result
-                    progress(len(done), len(points), result, True)
+                    by_key.pop(result.key, None)
+                    progress(len(points) - len(by_key), len(points), result, True)
             except BaseException:
                 client.cancel(futures)
                 raise
