@@ -7,7 +7,13 @@ from pathlib import Path
 import pytest
 
 from bench.config import ConfigError
-from bench.sweep.design import SweepDesign, design_from_file, design_from_options, parse_grid
+from bench.sweep.design import (
+    SweepDesign,
+    design_from_file,
+    design_from_options,
+    parse_grid,
+    with_options,
+)
 
 
 def test_grid_samples_and_seeds_multiply_and_every_point_is_named_for_good() -> None:
@@ -62,3 +68,17 @@ def test_a_sweep_file_describes_the_same_design(tmp_path: Path) -> None:
     path.write_text('procedure = "drive-check"\nseedz = 4\n')
     with pytest.raises(ConfigError, match="unknown key 'seedz'"):
         design_from_file(path)
+
+
+def test_options_given_with_a_sweep_file_go_over_it(tmp_path: Path) -> None:
+    path = tmp_path / "sweep.toml"
+    path.write_text('procedure = "drive-check"\nsets = ["procedure.settle_s=0.02"]\n'
+                    'seeds = 3\n[grid]\n"procedure.csp_move_rad" = [0.5, 1.0]\n'
+                    '[sample]\n"plant.coulomb_nm" = "uniform(0.0005, 0.002)"\n')
+    design = with_options(design_from_file(path), sets=["procedure.cst_push_s=0.02"],
+                          grid=["plant.coulomb_nm=0.001,0.002"], sample=[], samples=None,
+                          seeds=2, design_seed=None)
+    assert design.sets == ("procedure.settle_s=0.02", "procedure.cst_push_s=0.02")
+    assert design.grid == {"procedure.csp_move_rad": (0.5, 1.0),
+                           "plant.coulomb_nm": (0.001, 0.002)}
+    assert design.sample == {} and design.seeds == 2 and len(design.points()) == 8
