@@ -430,7 +430,9 @@ def _sweep(args: argparse.Namespace) -> int:
             **options, "samples": args.samples or 1, "seeds": args.seeds or 1,
             "design_seed": args.design_seed or 0})
     if args.workers is not None and args.workers < 1:
-        raise UnknownRunError(f"--workers {args.workers}: must be >= 1")
+        from bench.config import ConfigError
+
+        raise ConfigError(f"--workers {args.workers}: must be >= 1")
     request = SweepRequest(design, config_file=args.config, out_dir=args.out,
                            sweep_id=args.sweep_id, workers=args.workers,
                            scheduler=args.scheduler, index=args.index,

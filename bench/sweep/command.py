@@ -185,10 +185,20 @@ def _terminate_interrupts() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _check_shared_config(request: SweepRequest) -> None:
+    """The procedure, the config file and the shared `--set`s, validated before any cluster
+    starts (a bad value in one point's grid or draw fails that point only)."""
+    from bench.session import load_config
+
+    entry = get_procedure(request.design.procedure)
+    load_config(entry.default_bench, request.config_file, request.design.sets, None,
+                entry.load().parameters)
+
+
 def run_sweep(request: SweepRequest, stdout: TextIO) -> SweepOutcome:
     """Run the sweep's missing points, then write its table and report (see the module)."""
     design = request.design
-    get_procedure(design.procedure)  # an unknown procedure is bad input before any cluster
+    _check_shared_config(request)
     points = design.points()
     digest = _config_digest(request.config_file)
     sweep_id = _check_id(request.sweep_id or default_sweep_id(design, digest))
