@@ -17,7 +17,7 @@ import logging
 import os
 import traceback
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -157,12 +157,14 @@ False for a point that could not run at all, e.g. its worker died; a rerun runs 
 def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id: str,
                config_file: Path | None, workers: int | None, scheduler: str | None,
                progress: Progress, index: str | None = None,
-               render_reports: bool = False) -> dict[str, PointResult]:
+               render_reports: bool = False, client: Any = None) -> dict[str, PointResult]:
     """Run every point of `design` not yet in `sweep_dir`; every kept point's result by key.
 
     Ctrl-C cancels what is still running and shuts the cluster down; what finished stays.
     A point whose task could not run (its worker died, the package is missing on a remote
     worker) is not kept: the progress callback hears of it and a rerun runs it again.
+    `client`: a Dask client of the caller's to run on (kept open), else one is made from
+    `workers` and `scheduler` and shut down at the end.
     """
     from distributed import as_completed
 
@@ -174,7 +176,8 @@ def run_points(design: SweepDesign, sweep_dir: Path, *, out_dir: Path, sweep_id:
                     render_reports=render_reports) for p in todo]
     if jobs:
         by_key = {j.key: j for j in jobs}
-        with dask_client(workers, scheduler) as client:
+        with nullcontext(client) if client is not None else dask_client(
+                workers, scheduler) as client:
             futures = client.map(run_point, jobs, key=[f"point-{sweep_id}-{j.key}" for j in jobs],
                                  pure=False)
             keys = {future.key: job.key for future, job in zip(futures, jobs, strict=True)}
