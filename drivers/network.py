@@ -118,18 +118,22 @@ class MasterNetwork:
 
         The idle hook runs first (in lock-step the other end has work the moment we wait), and
         pending frames are always dispatched, so a zero timeout still drains the queue. The
-        clock is read when the queue is empty and every 64 frames on a busy bus.
+        timeout counts wall time without progress: it starts again after the idle hook has
+        done work (an in-process simulation computing the cycle on a loaded machine is not a
+        silent node). The clock is read when the queue is empty and every 64 frames on a busy
+        bus.
         """
         if predicate():
             return True
         recv, idle, tap, handlers = self.bus.recv, self.idle, self.on_frame, self._handlers
-        deadline = time.monotonic() + timeout_s
         if idle is not None:
             idle()
+        deadline = time.monotonic() + timeout_s
         while True:
             msg = recv(0.0)
             if msg is None:
                 if idle is not None and idle():
+                    deadline = time.monotonic() + timeout_s
                     continue
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:

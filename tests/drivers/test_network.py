@@ -105,6 +105,40 @@ def test_idle_hook_pumps_the_other_end_in_the_same_thread(bus_pair):
     assert net.poll() == 0 and device.calls > 100
 
 
+class SlowEchoDevice:
+    """An echo that answers a frame on its next poll, after `delay_s` (s) of wall time per
+    frame handled: an in-process simulation computing its cycle on a loaded machine."""
+
+    def __init__(self, bus: can.BusABC, delay_s: float) -> None:
+        self.bus = bus
+        self.delay_s = delay_s
+        self.pending: list[bytes] = []
+
+    def poll(self) -> int:
+        for data in self.pending:
+            self.bus.send(frame(0x581, data))
+        self.pending = []
+        while (msg := self.bus.recv(0.0)) is not None:
+            self.pending.append(bytes(msg.data))
+        time.sleep(self.delay_s * len(self.pending))
+        return len(self.pending)
+
+
+def test_a_wait_counts_time_without_progress_not_the_idle_hooks_work(bus_pair):
+    """Handling three frames takes 0.12 s, longer than the 0.05 s timeout, but the other end
+    never stalls: the wait succeeds; a silent other end still times out."""
+    master_bus, device_bus = bus_pair
+    net = MasterNetwork(master_bus, idle=SlowEchoDevice(device_bus, 0.04).poll)
+    answers: list[bytes] = []
+    net.subscribe(0x581, lambda data, ts: answers.append(bytes(data)))
+    for n in range(3):
+        net.send(0x601, bytes([n]))
+    net.wait_until(lambda: len(answers) == 3, 0.05, "three echoes")
+    assert answers == [bytes([n]) for n in range(3)]
+    with pytest.raises(BusTimeout):
+        net.wait_until(lambda: len(answers) == 4, 0.05, "an echo never asked for")
+
+
 def test_sync_starts_a_cycle_and_fresh_stamps_count_each_tpdo_once(bus_pair):
     master_bus, device = bus_pair
     net = MasterNetwork(master_bus)
