@@ -32,6 +32,20 @@ os.environ["STIFFBENCH_CONFIG"] = str(Path(__file__).with_name("no-user-config.t
 REFERENCE_DCF = (Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "epos4"
                  / "epos4_50_15_node1.dcf")
 """maxon's DCF of a real EPOS4 50/15, in the `shared/` folder beside the repository."""
+SHARED_FIXTURES = ("default_datasheet", "runs", "calibration_file", "postgres_url")
+"""Expensive session or module fixtures: with parallel workers (pytest-xdist, --dist
+loadgroup), the tests that use one run on the same worker, so it is made once."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Group the tests of each shared expensive fixture on one worker (SHARED_FIXTURES)."""
+    for item in items:
+        used = getattr(item, "fixturenames", ())
+        shared = [name for name in SHARED_FIXTURES if name in used]
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(shared[0]))
+
+
 SHORT_DATASHEET = (
     "procedure.torque_deformation.preset_fractions=[0.0, 0.9, 1.0]",
     "procedure.torque_deformation.approaches=1", "procedure.settling.hold_s=0.2",

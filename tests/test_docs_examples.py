@@ -122,26 +122,56 @@ def _sim(argv: list[str], cwd: Path) -> None:
     assert process.wait(timeout=30) == 0
 
 
-def test_every_example_runs_as_written(tmp_path: Path) -> None:
-    examples = list(dict.fromkeys(readme_examples() + help_examples()))
+def _examples() -> list[str]:
+    """Every example line found, in order, once."""
+    return list(dict.fromkeys(readme_examples() + help_examples()))
+
+
+HISTORY_RUNS = ("bench run spring-calibration",)
+"""Plain runs the history examples need in their own folder (RUN_A, RUN_B, RUN, compare)."""
+
+
+def _plain_runs() -> list[str]:
+    """The `bench run PROCEDURE` examples without options, each run in a folder of its own."""
+    return [e for e in _examples() if re.fullmatch(r"bench run [\w-]+", e)
+            and e not in NOT_RUN and e not in HISTORY_RUNS]
+
+
+def _run_example(example: str, cwd: Path) -> None:
+    """Run one example line in `cwd` and check it ran as written."""
+    argv = _argv(example, cwd)
+    if argv[0] == "sim":
+        _sim(argv, cwd)
+        return
+    started = time.perf_counter()
+    done = _bench(argv, cwd)
+    print(f"{time.perf_counter() - started:6.1f} s  {example}")  # shown with -s
+    assert "Traceback" not in done.stderr, example
+    if argv[0] == "run":  # a run of a short schedule may FAIL a limit: it still ran
+        assert done.returncode in (0, 1), f"{example}: {done.stderr}"
+        assert done.stdout.splitlines()[-1].split()[1] == argv[1], example
+    else:
+        assert done.returncode == 0, f"{example}: {done.stderr}"
+
+
+def test_examples_found_are_run_or_listed() -> None:
+    examples = _examples()
     assert set(NOT_RUN) <= set(examples), "an example listed in NOT_RUN is gone"
-    runnable = [e for e in examples if e not in NOT_RUN]
-    runs_first = sorted(runnable, key=lambda e: not e.startswith("bench run"))
-    for example in runs_first:
-        argv = _argv(example, tmp_path)
-        if argv[0] == "sim":
-            _sim(argv, tmp_path)
-            continue
-        started = time.perf_counter()
-        done = _bench(argv, tmp_path)
-        print(f"{time.perf_counter() - started:6.1f} s  {example}")  # shown with -s
-        assert "Traceback" not in done.stderr, example
-        if argv[0] == "run":  # a run of a short schedule may FAIL a limit: it still ran
-            assert done.returncode in (0, 1), f"{example}: {done.stderr}"
-            assert done.stdout.splitlines()[-1].split()[1] == argv[1], example
-        else:
-            assert done.returncode == 0, f"{example}: {done.stderr}"
-    assert {"drive-check", "spring-calibration", "vsa-datasheet"} <= set(_run_folders(tmp_path))
+    assert set(HISTORY_RUNS) <= set(examples), "a run the history examples need is gone"
+
+
+@pytest.mark.parametrize("example", _plain_runs())
+def test_procedure_example_runs_as_written(example: str, tmp_path: Path) -> None:
+    _run_example(example, tmp_path)
+    assert _run_folders(tmp_path)[example.split()[-1]]
+
+
+def test_every_other_example_runs_as_written(tmp_path: Path) -> None:
+    plain = set(_plain_runs())
+    runnable = [e for e in _examples() if e not in NOT_RUN and e not in plain]
+    for example in sorted(runnable, key=lambda e: not e.startswith("bench run")):
+        _run_example(example, tmp_path)
+    assert {"drive-check", "spring-calibration"} <= set(_run_folders(tmp_path))
 
 
 @pytest.mark.parametrize("command", [["--help"], ["run", "--help"], ["runs", "--help"],

@@ -15,7 +15,6 @@ import hashlib
 import json
 import os
 import signal
-import threading
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -28,6 +27,7 @@ from typing import TextIO
 from bench.archive import archive_location
 from bench.config import ConfigError
 from bench.run_folder import write_atomic
+from bench.signal_handlers import signals_handled
 from bench.sweep.coverage import coverage
 from bench.sweep.design import Point, SweepDesign
 from bench.sweep.engine import PointResult, finished_points, run_points
@@ -170,19 +170,9 @@ def _sweep_lock(folder: Path) -> Iterator[None]:
         handle.close()
 
 
-@contextmanager
-def _terminate_interrupts() -> Iterator[None]:
+def _raise_interrupt(_signum: int, _frame: object) -> None:
     """SIGTERM ends the sweep as Ctrl-C does (finished points kept, cluster shut down)."""
-    def interrupt(_signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt("SIGTERM")
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    raise KeyboardInterrupt("SIGTERM")
 
 
 def _check_shared_config(request: SweepRequest) -> None:
@@ -224,7 +214,7 @@ def _run_claimed(request: SweepRequest, sweep_id: str, folder: Path, points: lis
     interrupted = False
     results: dict[str, PointResult] = {}
     try:
-        with _terminate_interrupts():
+        with signals_handled(_raise_interrupt, signal.SIGTERM):
             results = run_points(design, folder, out_dir=request.out_dir, sweep_id=sweep_id,
                                  config_file=request.config_file, workers=request.workers,
                                  scheduler=request.scheduler, progress=progress,

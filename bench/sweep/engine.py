@@ -15,6 +15,7 @@ import io
 import json
 import logging
 import os
+import signal
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
@@ -22,6 +23,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from bench.signal_handlers import signals_handled
 from bench.sweep.design import Point, SweepDesign
 from bench.tomlwrite import quote
 from protocols.errors import BadInputError
@@ -138,9 +140,13 @@ def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                           silence_logs=logging.ERROR)
+    # Processes started here inherit SIGINT ignored: Ctrl-C at a terminal signals the whole
+    # process group, and the sweep itself answers it (cancels, keeps what finished, shuts
+    # the cluster down), not each worker with a traceback.
+    with signals_handled(signal.SIG_IGN, signal.SIGINT):
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     client = Client(cluster)
     try:
         yield client
