@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bench.gc_watch import GcWatch
 from drivers.errors import BusTimeout
 from drivers.interfaces import Driver
 from drivers.network import MasterNetwork
@@ -74,6 +75,13 @@ class CycleStats:
     scheduler: str = "default"
     """The bench process's CPU scheduling during the run ("SCHED_FIFO 50" when a real-time
     run could raise its priority, else "default")."""
+    gc_collections: int | None = None
+    """Garbage collections during a real-time run's cycles (bench.gc_watch; None in
+    lock-step, where a pause delays nothing)."""
+    gc_pause_max_us: float | None = None
+    """The longest of them (us)."""
+    gc_pause_total_ms: float | None = None
+    """All of them together (ms)."""
 
 
 class LockstepClock:
@@ -158,6 +166,7 @@ class RealtimeClock:
         self._intervals_s = array("d")
         self.scheduler = "default"
         self._previous_priority: tuple[int, int] | None = None
+        self._gc = GcWatch()
 
     @property
     def time_s(self) -> float:
@@ -180,6 +189,7 @@ class RealtimeClock:
             self._previous_priority = raise_priority()
             if self._previous_priority is not None:
                 self.scheduler = f"SCHED_FIFO {REALTIME_PRIORITY}"
+            self._gc.start()
             self._started = self._deadline = time.perf_counter()
         now = self._sleep_until(self._deadline)
         if now - self._deadline > 0.5 * self.period_s:
@@ -199,9 +209,10 @@ class RealtimeClock:
         self.network.check_heartbeats()
 
     def close(self) -> None:
-        """Give the process its scheduling back (the run's cycles are over)."""
+        """Give the process its scheduling and its collector back (the cycles are over)."""
         restore_priority(self._previous_priority)
         self._previous_priority = None
+        self._gc.stop()
 
     def stats(self) -> CycleStats:
         """Statistics so far, jitter percentiles over every SYNC interval."""
@@ -213,7 +224,9 @@ class RealtimeClock:
                           if jitter_us.size else (None, None, None))
         return CycleStats(self.name, self.period_s, self.count, self.overruns,
                           self.late_frames, p50, p99, peak, wall_s,
-                          self.time_s / wall_s if wall_s > 0 else None, self.scheduler)
+                          self.time_s / wall_s if wall_s > 0 else None, self.scheduler,
+                          self._gc.collections, self._gc.pause_max_s * 1e6,
+                          self._gc.pause_total_s * 1e3)
 
 
 Clock = LockstepClock | RealtimeClock

@@ -1,6 +1,8 @@
 """Lock-step and real-time SYNC clocks against a minimal responder on a virtual bus."""
 
 
+import gc
+
 import can
 import pytest
 
@@ -93,6 +95,22 @@ def test_realtime_measures_jitter_and_late_frames(bus_pair) -> None:
     assert stats.late_frames >= 2  # the silent cycle's two; a loaded machine may add some
     assert stats.wall_s >= 0.199
     assert 0 <= stats.jitter_p50_us <= stats.jitter_p99_us <= stats.jitter_max_us
+
+
+def test_realtime_freezes_the_heap_and_counts_collections_in_its_cycles(bus_pair) -> None:
+    master, device = bus_pair
+    clock = clocked(RealtimeClock, master, Responder(device), 0.001)
+    clock.cycle()
+    assert gc.get_freeze_count() > 0  # setup's objects are out of the collector's way
+    for _ in range(20):
+        clock.cycle()
+        gc.collect(0)  # what a cycle's garbage would trigger
+    clock.close()
+    assert gc.get_freeze_count() == 0
+    stats = clock.stats()
+    assert stats.gc_collections is not None and stats.gc_collections >= 20
+    assert stats.gc_pause_max_us is not None and stats.gc_pause_total_ms is not None
+    assert 0 < stats.gc_pause_max_us <= stats.gc_pause_total_ms * 1e3
 
 
 def test_lockstep_stops_waiting_for_a_node_that_went_silent(bus_pair, monkeypatch) -> None:
