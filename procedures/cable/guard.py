@@ -14,7 +14,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from drivers.errors import SafetyLimitError
-from models.cable_robot import CableRobotParams, equilibrium, spring_extensions
+from models.cable_point import equilibrium, spring_extensions
+from models.cable_robot import CableRobotParams
 
 Array = NDArray[np.float64]
 
@@ -43,11 +44,12 @@ class ExtensionGuard:
         """Where the model puts the end-effector (m) for the sliders (6,) (m)."""
         if self.clamp_m is not None:
             return self.clamp_m
-        result = equilibrium(self.params, sliders_m[:3], sliders_m[3:], self.pose_m)
-        if not bool(result.converged):
-            raise SafetyLimitError("equilibrium residual", float(result.residual_n) * 1e3,
-                                   1e-6, "mN")
-        return result.position_m
+        s = sliders_m.tolist()
+        result = equilibrium(self.params, (s[0], s[1], s[2]), (s[3], s[4], s[5]),
+                             (float(self.pose_m[0]), float(self.pose_m[1])))
+        if not result.converged:
+            raise SafetyLimitError("equilibrium residual", result.residual_n * 1e3, 1e-6, "mN")
+        return np.array((result.x_m, result.y_m))
 
     def check(self, sliders_m: ArrayLike) -> Array:
         """Accept the command (6,) (m) or raise SafetyLimitError; returns the predicted
@@ -63,7 +65,10 @@ class ExtensionGuard:
             raise SafetyLimitError("slider step between commands", step * 1e3,
                                    self.max_step_m * 1e3, "mm")
         pose = self.predicted_pose_m(s)
-        extensions = spring_extensions(self.params, s[:3], s[3:], pose)
+        v = s.tolist()
+        extensions = np.array(spring_extensions(self.params, (v[0], v[1], v[2]),
+                                                (v[3], v[4], v[5]), float(pose[0]),
+                                                float(pose[1])))
         e_low, e_high = self.extension_range_m
         for i, e in enumerate(extensions, start=1):
             if not e_low < e < e_high:

@@ -24,6 +24,7 @@ from typing import TypedDict
 
 import numpy as np
 
+from models import cable_point
 from models import cable_robot as model
 from sim.plant import PlantLimitError
 from sim.plants.cable.caster import CasterMass
@@ -247,13 +248,16 @@ class CablePlant:
 
     def _tensions_now(self) -> list[float]:
         """True cable tensions (N) at the current state."""
-        return model.tensions(self.robot, *self._configuration()).tolist()
+        return self._cable_state()[0]
 
-    def _cable_state(self) -> tuple[list[float], list[list[float]]]:
-        """Tensions (N) and pulling map rows [ux, uy] (unit vectors from the EE to the pulleys)."""
-        l1, l2, x = self._configuration()
-        tensions = model.tensions(self.robot, l1, l2, x).tolist()
-        return tensions, model.pulling_map(self.robot, l2, x).tolist()
+    def _cable_state(self) -> tuple[list[float], tuple[list[float], list[float]]]:
+        """Tensions (N) and pulling map rows (ux, uy) (unit vectors from the EE to the
+        pulleys), on the one-configuration fast path (models.cable_point: every substep)."""
+        s, ee = self._sliders, self._ee
+        tensions, ux, uy = cable_point.cable_state(
+            self.robot, (s[0].position_m, s[2].position_m, s[4].position_m),
+            (s[1].position_m, s[3].position_m, s[5].position_m), ee.x_m, ee.y_m)
+        return tensions, (ux, uy)
 
     def _check_limits(self, tensions: list[float]) -> None:
         """Raise PlantLimitError on the step a spring or a hard-stop limit is first exceeded."""
