@@ -131,3 +131,59 @@ def equilibrium(p: CableRobotParams, l1: Floats3, l2: Floats3, x_guess: tuple[fl
             scale *= 0.5
         x, y = x + scale * sx, y + scale * sy
         iterations += 1
+
+
+@dataclass(frozen=True)
+class PointSensitivities:
+    """cable_robot.SliderSensitivities of one configuration, in plain floats.
+
+    K = [[k00, k01], [k01, k11]] (N/m); per cable i: d_k_d_l1[i], d_k_d_l2[i] as
+    (dk00, dk01, dk11) (N/m^2); d_force_d_l1[i], d_force_d_l2[i] as (dFx, dFy) (N/m).
+    """
+
+    cable_force_n: tuple[float, float]
+    stiffness: tuple[float, float, float]
+    extensions_m: list[float]
+    d_force_d_l1: list[tuple[float, float]]
+    d_force_d_l2: list[tuple[float, float]]
+    d_k_d_l1: list[tuple[float, float, float]]
+    d_k_d_l2: list[tuple[float, float, float]]
+    d_extension_d_l2: list[float]
+
+
+def slider_sensitivities(p: CableRobotParams, l1: Floats3, l2: Floats3, x: float, y: float
+                         ) -> PointSensitivities:
+    """Force, stiffness, extensions and their slider derivatives at the fixed pose (x, y) (m),
+    the equations of cable_robot.slider_sensitivities on one configuration."""
+    fx = fy = k00 = k01 = k11 = g_sum = 0.0
+    extensions, de_dl2 = [], []
+    df_dl1, df_dl2, dk_dl1, dk_dl2 = [], [], [], []
+    for i, (vx, vy, tx, ty) in enumerate(_rails(p)):
+        rx, ry = vx + l2[i] * tx - x, vy + l2[i] * ty - y
+        d = math.sqrt(rx * rx + ry * ry)
+        ux, uy = rx / d, ry / d
+        e = l1[i] + l2[i] + d - p.rest_length_m[i]
+        k = p.spring_rate_n_per_m[i] if e > 0.0 else 0.0
+        f = k * e
+        g = f / d
+        u_dot_t = ux * tx + uy * ty
+        dux, duy = (tx - u_dot_t * ux) / d, (ty - u_dot_t * uy) / d
+        p00, p01, p11 = 1.0 - ux * ux, -ux * uy, 1.0 - uy * uy
+        dg_dl2 = (k * (1.0 + u_dot_t) - g * u_dot_t) / d
+        kg = k - g
+        fx += f * ux
+        fy += f * uy
+        k00 += kg * ux * ux
+        k01 += kg * ux * uy
+        k11 += kg * uy * uy
+        g_sum += g
+        extensions.append(e)
+        de_dl2.append(1.0 + u_dot_t)
+        df_dl1.append((k * ux, k * uy))
+        df_dl2.append((k * (1.0 + u_dot_t) * ux + f * dux, k * (1.0 + u_dot_t) * uy + f * duy))
+        dk_dl1.append((k / d * p00, k / d * p01, k / d * p11))
+        dk_dl2.append((dg_dl2 * p00 + kg * 2.0 * dux * ux,
+                       dg_dl2 * p01 + kg * (dux * uy + ux * duy),
+                       dg_dl2 * p11 + kg * 2.0 * duy * uy))
+    return PointSensitivities((fx, fy), (k00 + g_sum, k01, k11 + g_sum), extensions, df_dl1,
+                              df_dl2, dk_dl1, dk_dl2, de_dl2)

@@ -3,9 +3,9 @@
 minimise C(K(l)) over the slider positions l subject to P f + w = 0 at the pose, slider travel
 and spring extensions inside their limits. Tension-only mode moves the l1 sliders with the base
 (l2) fixed; base reconfiguration moves all six. SLSQP with analytic gradients of the cost, of
-the equilibrium and of the extensions (models.cable_robot.slider_sensitivities). Starts
-are fixed-base equilibria (tension_line) that already hold the pose: the nominal base first,
-then the best of a vectorised screening of random ones.
+the equilibrium and of the extensions (models.cable_point.slider_sensitivities, one
+configuration in plain floats). Starts are fixed-base equilibria (tension_line) that already
+hold the pose: the nominal base first, then the best of a vectorised screening of random ones.
 """
 
 from __future__ import annotations
@@ -17,11 +17,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
+from models import cable_point
 from models.arrays import Array, IntArray
 from models.cable_robot import (
     CableRobotParams,
-    SliderSensitivities,
-    slider_sensitivities,
     spring_extensions,
     stiffness_matrix,
 )
@@ -93,16 +92,7 @@ def _free_sliders(mode: Mode) -> IntArray:
     return np.arange(3) if mode is Mode.TENSION_ONLY else np.arange(6)
 
 
-def cost_and_gradient(objective: Objective, sens: SliderSensitivities) -> tuple[Array, Array]:
-    """Objective cost (...,) and its gradient (..., 6) over the sliders (l1 then l2) in 1/m."""
-    cost, grad_k = objective.cost(sens.stiffness_n_per_m)
-    grad = np.concatenate([np.einsum("...jk,...ijk->...i", grad_k, sens.d_stiffness_d_l1),
-                           np.einsum("...jk,...ijk->...i", grad_k, sens.d_stiffness_d_l2)],
-                          axis=-1)
-    return cost, grad
-
-
-class _Problem:
+class ConfigurationProblem:
     """Cost and constraints of eq. 7 on the free sliders, all from one cached evaluation."""
 
     def __init__(self, p: CableRobotParams, pose_m: Array, objective: Objective,
@@ -111,6 +101,7 @@ class _Problem:
             p, pose_m, objective, free, fixed_m, w)
         self.ext_lo, self.ext_hi = limits.extension_range_m(p)
         self.force_scale = 1.0 / float(np.mean(p.spring_rate_n_per_m))   # N -> m of spring
+        self.x, self.y = float(pose_m[0]), float(pose_m[1])
         self._key: bytes | None = None
 
     def sliders(self, z: Array) -> Array:
@@ -119,17 +110,22 @@ class _Problem:
         return s
 
     def _evaluate(self, z: Array) -> None:
+        """Cost, constraints and their gradients at z in one pass over the cables, on the
+        one-configuration fast path (models.cable_point)."""
         key = z.tobytes()
         if key == self._key:
             return
-        s = self.sliders(z)
-        sens = slider_sensitivities(self.p, s[:3], s[3:], self.pose)
-        cost, grad = cost_and_gradient(self.objective, sens)
+        s = self.sliders(z).tolist()
+        sens = cable_point.slider_sensitivities(self.p, (s[0], s[1], s[2]), (s[3], s[4], s[5]),
+                                                self.x, self.y)
+        cost, d_a, d_b, d_c = self.objective.cost_terms(*sens.stiffness)
+        grad = [d_a * k00 + d_b * k01 + d_c * k11
+                for k00, k01, k11 in (*sens.d_k_d_l1, *sens.d_k_d_l2)]
+        force_jac = np.array([*sens.d_force_d_l1, *sens.d_force_d_l2]).T
+        e = np.array(sens.extensions_m)
         ext_jac = np.hstack([np.eye(3), np.diag(sens.d_extension_d_l2)])
-        force_jac = np.hstack([sens.d_force_d_l1, sens.d_force_d_l2])
-        e = sens.extensions_m
-        self.cost, self.grad = float(cost), grad[self.free]
-        self.eq = (sens.cable_force_n + self.w) * self.force_scale
+        self.cost, self.grad = float(cost), np.array(grad)[self.free]
+        self.eq = (np.array(sens.cable_force_n) + self.w) * self.force_scale
         self.eq_jac = force_jac[:, self.free] * self.force_scale
         self.ineq = np.concatenate([e - self.ext_lo, self.ext_hi - e])
         self.ineq_jac = np.vstack([ext_jac, -ext_jac])[:, self.free]
@@ -168,7 +164,7 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
     free = _free_sliders(mode)
     lo = np.full(6, p.slider_travel_m[0]) if lower_m is None else np.asarray(lower_m, float)
     hi = np.full(6, p.slider_travel_m[1]) if upper_m is None else np.asarray(upper_m, float)
-    problem = _Problem(p, pose, objective, free, start, w, limits)
+    problem = ConfigurationProblem(p, pose, objective, free, start, w, limits)
     run = minimize(problem.fun, np.clip(start[free], lo[free], hi[free]), jac=True,
                    method="SLSQP", bounds=list(zip(lo[free], hi[free], strict=True)),
                    constraints=problem.constraints(),

@@ -10,13 +10,17 @@ dcost = sum_jk G_jk dK_jk for symmetric dK (the off-diagonal part split equally)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import ClassVar, Literal, Protocol
+from typing import ClassVar, Literal, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from models.arrays import Array
+
+Num = TypeVar("Num", float, Array)
+"""A float or an array of them: the objectives' arithmetic works on both."""
 
 
 class Objective(Protocol):
@@ -32,6 +36,11 @@ class Objective(Protocol):
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """Cost to minimise (...,) and its gradient with respect to K (..., 2, 2)."""
 
+    def cost_terms(self, a: Num, b: Num, c: Num) -> tuple[Num, Num, Num, Num]:
+        """The cost and its derivatives with respect to a, b (both off-diagonals) and c of
+        K = [[a, b], [b, c]]: plain arithmetic, so floats (one configuration, fast) or
+        arrays (a batch) alike."""
+
 
 def _entries(k: ArrayLike) -> tuple[Array, Array, Array]:
     k = np.asarray(k, dtype=float)
@@ -42,6 +51,12 @@ def _gradient(d_a: Array, d_b: Array, d_c: Array) -> Array:
     """Assemble G from the derivatives with respect to a, b (both off-diagonals) and c."""
     half = 0.5 * d_b
     return np.stack([np.stack([d_a, half], axis=-1), np.stack([half, d_c], axis=-1)], axis=-2)
+
+
+def _cost(objective: Objective, k: ArrayLike) -> tuple[Array, Array]:
+    """An objective's cost (...,) and its gradient G (..., 2, 2) from its cost_terms."""
+    cost, d_a, d_b, d_c = objective.cost_terms(*_entries(k))
+    return cost, _gradient(d_a, d_b, d_c)
 
 
 @dataclass(frozen=True)
@@ -62,13 +77,15 @@ class Isotropy:
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """s^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""
-        a, b, c = _entries(k)
+        return _cost(self, k)
+
+    def cost_terms(self, a: Num, b: Num, c: Num) -> tuple[Num, Num, Num, Num]:
+        """s^2 and its derivatives (m/N) with respect to a, b and c."""
         tr = a + c
         r2 = (a - c) ** 2 + 4.0 * b * b
         s2 = r2 / tr**2
         d_tr = -2.0 * s2 / tr
-        return s2, _gradient(2.0 * (a - c) / tr**2 + d_tr, 8.0 * b / tr**2,
-                             -2.0 * (a - c) / tr**2 + d_tr)
+        return s2, 2.0 * (a - c) / tr**2 + d_tr, 8.0 * b / tr**2, -2.0 * (a - c) / tr**2 + d_tr
 
 
 @dataclass(frozen=True)
@@ -106,15 +123,19 @@ class Direction:
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """1 - 2 (v^T u)^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""
-        a, b, c = _entries(k)
-        ux, uy = self._unit()
+        return _cost(self, k)
+
+    def cost_terms(self, a: Num, b: Num, c: Num) -> tuple[Num, Num, Num, Num]:
+        """1 - 2 (v^T u)^2 and its derivatives (m/N) with respect to a, b and c."""
+        norm = math.hypot(*self.direction)
+        ux, uy = self.direction[0] / norm, self.direction[1] / norm
         cos2, sin2 = ux * ux - uy * uy, 2.0 * ux * uy
         sign = -1.0 if self.axis == "major" else 1.0
-        r = np.sqrt((a - c) ** 2 + 4.0 * b * b)
+        r = ((a - c) ** 2 + 4.0 * b * b) ** 0.5
         h = ((a - c) * cos2 + 2.0 * b * sin2) / r          # cos 2(theta_major - phi)
         dh_da = cos2 / r - h * (a - c) / r**2
         dh_db = 2.0 * sin2 / r - h * 4.0 * b / r**2
-        return sign * h, sign * _gradient(dh_da, dh_db, -dh_da)
+        return sign * h, sign * dh_da, sign * dh_db, -sign * dh_da
 
 
 @dataclass(frozen=True)
@@ -135,13 +156,15 @@ class MaxStiffness:
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """-value / reference^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""
-        a, b, c = _entries(k)
+        return _cost(self, k)
+
+    def cost_terms(self, a: Num, b: Num, c: Num) -> tuple[Num, Num, Num, Num]:
+        """-value / reference^2 and its derivatives (m/N) with respect to a, b and c."""
         det = a * c - b * b
         fro2 = a * a + 2.0 * b * b + c * c
         scale = -1.0 / self.reference_n_per_m**2
         q = det**2 / fro2
         d_det = 2.0 * det / fro2
         d_fro = -q / fro2
-        return scale * q, scale * _gradient(d_det * c + d_fro * 2.0 * a,
-                                            d_det * -2.0 * b + d_fro * 4.0 * b,
-                                            d_det * a + d_fro * 2.0 * c)
+        return (scale * q, scale * (d_det * c + d_fro * 2.0 * a),
+                scale * (d_det * -2.0 * b + d_fro * 4.0 * b), scale * (d_det * a + d_fro * 2.0 * c))

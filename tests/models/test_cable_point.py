@@ -11,6 +11,7 @@ from models.cable_robot import (
     equilibrium,
     l1_for_extensions,
     pulling_map,
+    slider_sensitivities,
     spring_extensions,
     tensions,
 )
@@ -72,3 +73,22 @@ def test_slack_cables_hold_nothing_until_a_load_makes_them_taut() -> None:
     assert loaded.converged and loaded.x_m > 0.05  # pulled out until the cables took 0.1 N
     f, ux, uy = cable_point.cable_state(robot, l1, l2, loaded.x_m, loaded.y_m)
     assert sum(fi * u for fi, u in zip(f, ux, strict=True)) == pytest.approx(-0.1, abs=1e-9)
+    assert sum(fi * u for fi, u in zip(f, uy, strict=True)) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_slider_sensitivities_match_the_vectorised_model(robot: CableRobotParams) -> None:
+    for l1, l2, (x, y) in configurations(robot, 100, 3):
+        fast = cable_point.slider_sensitivities(robot, l1, l2, x, y)
+        ref = slider_sensitivities(robot, l1, l2, (x, y))
+        k00, k01, k11 = fast.stiffness
+        close = {"rtol": 1e-12, "atol": 1e-10}
+        np.testing.assert_allclose([[k00, k01], [k01, k11]], ref.stiffness_n_per_m, **close)
+        np.testing.assert_allclose(fast.cable_force_n, ref.cable_force_n, **close)
+        np.testing.assert_allclose(fast.extensions_m, ref.extensions_m, **close)
+        np.testing.assert_allclose(np.transpose(fast.d_force_d_l1), ref.d_force_d_l1, **close)
+        np.testing.assert_allclose(np.transpose(fast.d_force_d_l2), ref.d_force_d_l2, **close)
+        for fast_dk, ref_dk in ((fast.d_k_d_l1, ref.d_stiffness_d_l1),
+                                (fast.d_k_d_l2, ref.d_stiffness_d_l2)):
+            np.testing.assert_allclose(fast_dk, ref_dk[:, [0, 0, 1], [0, 1, 1]], **close)
+        np.testing.assert_allclose(fast.d_extension_d_l2, ref.d_extension_d_l2, **close)

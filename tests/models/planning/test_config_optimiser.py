@@ -8,18 +8,18 @@ import pytest
 from models.cable_robot import (
     CableRobotParams,
     forward_kinetostatics,
-    slider_sensitivities,
     stiffness_matrix,
 )
 from models.planning.config_optimiser import (
+    ConfigurationProblem,
     ConfigurationResult,
     InfeasiblePoseError,
     Mode,
-    cost_and_gradient,
     feasible_starts,
     optimise_configuration,
     screened_starts,
 )
+from models.planning.limits import DEFAULT_LIMITS
 from models.planning.objectives import Direction, Isotropy, MaxStiffness
 
 P = CableRobotParams()
@@ -112,12 +112,20 @@ def test_a_pose_no_configuration_can_hold_is_refused() -> None:
 
 @pytest.mark.parametrize("objective", OBJECTIVES, ids=lambda o: o.name)
 def test_cost_gradient_over_the_sliders_matches_finite_differences(objective) -> None:
-    starts = feasible_starts(P, np.array([0.02, 0.01]), 10, mode=Mode.BASE_RECONFIGURATION)
-    l1, l2 = starts[:, :3], starts[:, 3:]
-    _, grad = cost_and_gradient(objective, slider_sensitivities(P, l1, l2, (0.02, 0.01)))
+    """The optimiser's own one-pass evaluation: its cost is the objective's of K, its
+    gradient that of finite differences of the vectorised model."""
+    pose = np.array([0.02, 0.01])
     h = 1e-7
-    for j in range(6):
-        step = np.eye(6)[j] * h
-        up = objective.cost(stiffness_matrix(P, l1 + step[:3], l2 + step[3:], (0.02, 0.01)))[0]
-        down = objective.cost(stiffness_matrix(P, l1 - step[:3], l2 - step[3:], (0.02, 0.01)))[0]
-        np.testing.assert_allclose(grad[:, j], (up - down) / (2 * h), rtol=1e-5, atol=1e-6)
+    for start in feasible_starts(P, pose, 10, mode=Mode.BASE_RECONFIGURATION):
+        problem = ConfigurationProblem(P, pose, objective, np.arange(6), start, np.zeros(2),
+                                       DEFAULT_LIMITS)
+        cost, grad = problem.fun(start)
+        k = stiffness_matrix(P, start[:3], start[3:], pose)
+        assert cost == pytest.approx(float(objective.cost(k)[0]), rel=1e-12, abs=1e-15)
+        for j in range(6):
+            step = np.eye(6)[j] * h
+            up = objective.cost(stiffness_matrix(P, start[:3] + step[:3], start[3:] + step[3:],
+                                                 pose))[0]
+            down = objective.cost(stiffness_matrix(P, start[:3] - step[:3],
+                                                   start[3:] - step[3:], pose))[0]
+            assert grad[j] == pytest.approx(float(up - down) / (2 * h), rel=1e-5, abs=1e-6)
