@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Self, TextIO
 
@@ -22,7 +22,7 @@ from pydantic import Field, model_validator
 from bench.config import ConfigError, NodeSection, RunConfig
 from drivers.canopen_node import NodeConfig
 from drivers.cia402 import Cia402Drive
-from drivers.drive_config import DriveConfig
+from drivers.drive_config import ALL_FEEDBACK, DriveConfig, Feedback
 from drivers.drive_limits import DriveLimits
 from drivers.encoder import Encoder
 from drivers.epos import Epos4Drive
@@ -49,6 +49,16 @@ from sim.epos.drive import VirtualEpos4
 from sim.plant import Plant
 from sim.sensors import EncoderNode, ForceSensorNode
 from sim.virtual_device import VirtualDevice
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What a run tells every driver besides its node's config."""
+
+    cycle_period_s: float
+    drive_feedback: frozenset[Feedback] = ALL_FEEDBACK
+    """Actual values the drives send every SYNC besides statusword and position: what the
+    run's procedure reads (Procedure.drive_feedback)."""
 
 
 class NodeBase(NodeSection):
@@ -82,9 +92,9 @@ class NodeBase(NodeSection):
                                  f"{type(error).__name__} {first_line}".rstrip()) from None
         return self
 
-    def node_config(self, cycle_period_s: float) -> NodeConfig:
-        """The drivers' communication settings of this node."""
-        return NodeConfig(cycle_period_s=cycle_period_s,
+    def node_config(self, run: RunSettings) -> NodeConfig:
+        """The drivers' communication settings of this node in a run."""
+        return NodeConfig(cycle_period_s=run.cycle_period_s,
                           heartbeat_period_s=self.heartbeat_period_s,
                           heartbeat_timeout_s=self.heartbeat_timeout_s,
                           boot_timeout_s=self.boot_timeout_s, sdo_timeout_s=self.sdo_timeout_s)
@@ -106,10 +116,11 @@ class DriveNodeBase(NodeBase):
     following_error_window_rad: float | None = Field(None, gt=0)
     """Device following-error window 0x6065 (motor shaft); None keeps the device's."""
 
-    def drive_config(self, cycle_period_s: float) -> DriveConfig:
-        """The drivers' DriveConfig of this node."""
-        return DriveConfig(**asdict(self.node_config(cycle_period_s)),
-                           following_error_window_rad=self.following_error_window_rad)
+    def drive_config(self, run: RunSettings) -> DriveConfig:
+        """The drivers' DriveConfig of this node in a run."""
+        return DriveConfig(**asdict(self.node_config(run)),
+                           following_error_window_rad=self.following_error_window_rad,
+                           feedback=run.drive_feedback)
 
 
     def units(self) -> DriveUnits:
@@ -206,39 +217,36 @@ class ForceSensorNodeConfig(NodeBase):
     """Process value INTEGER32 with decimal digits (True) or REAL32."""
 
 
-def _epos(network: MasterNetwork, node: EposNodeConfig, cycle_period_s: float) -> Epos4Drive:
+def _epos(network: MasterNetwork, node: EposNodeConfig, run: RunSettings) -> Epos4Drive:
     return Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), node.units(),
-                      node.limits(), node.drive_config(cycle_period_s))
+                      node.limits(), node.drive_config(run))
 
 
-def _cia402(network: MasterNetwork, node: Cia402NodeConfig, cycle_period_s: float
-            ) -> Cia402Drive:
+def _cia402(network: MasterNetwork, node: Cia402NodeConfig, run: RunSettings) -> Cia402Drive:
     return Cia402Drive(network, node.node_id, node.od(CIA402_EDS_PATH), node.units(),
-                       node.limits(), node.drive_config(cycle_period_s))
+                       node.limits(), node.drive_config(run))
 
 
-def _slider(network: MasterNetwork, node: SliderNodeConfig, cycle_period_s: float
-            ) -> SliderAxis:
+def _slider(network: MasterNetwork, node: SliderNodeConfig, run: RunSettings) -> SliderAxis:
     geometry = SliderGeometry(node.lead_m_per_rev, node.gear_ratio, node.zero_m)
     limits = SliderLimits(node.travel_m, node.max_speed_m_s, node.max_torque_nm)
     drive = Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), node.units(),
-                       limits.drive_limits(geometry), node.drive_config(cycle_period_s))
+                       limits.drive_limits(geometry), node.drive_config(run))
     return SliderAxis(drive, geometry, limits)
 
 
-def _encoder(network: MasterNetwork, node: EncoderNodeConfig, cycle_period_s: float
-             ) -> Encoder:
+def _encoder(network: MasterNetwork, node: EncoderNodeConfig, run: RunSettings) -> Encoder:
     od = encoder_dictionary(node.node_id, signed=node.signed,
                             od_path=node.od_file or ENCODER_EDS_PATH)
     return Encoder(network, node.node_id, od, node.counts_per_rev,
-                   node.gear_ratio, node.node_config(cycle_period_s))
+                   node.gear_ratio, node.node_config(run))
 
 
-def _force_sensor(network: MasterNetwork, node: ForceSensorNodeConfig, cycle_period_s: float
+def _force_sensor(network: MasterNetwork, node: ForceSensorNodeConfig, run: RunSettings
                   ) -> ForceSensor:
     od = force_sensor_dictionary(node.node_id, integer=node.integer,
                                  od_path=node.od_file or FORCE_SENSOR_EDS_PATH)
-    return ForceSensor(network, node.node_id, od, node.node_config(cycle_period_s))
+    return ForceSensor(network, node.node_id, od, node.node_config(run))
 
 
 @dataclass(frozen=True)
@@ -249,6 +257,8 @@ class SimulatedHardware:
     plant: Plant
     default_sensors: Mapping[str, str]
     """Node kind -> the plant sensor its virtual device reads unless the node names one."""
+    power_on_positions_rad: Mapping[str, float] = field(default_factory=dict)
+    """Plant axis -> the position actual (rad) its drive shows at power-on (0 if absent)."""
 
     def axis(self, name: str) -> int:
         """The plant axis a drive node `name` drives (the axis of the same name)."""
@@ -272,7 +282,8 @@ def _epos_device(name: str, node: EposNodeConfig | SliderNodeConfig,
     return VirtualEpos4(node.node_id, name, od_path=node.od_file or EPOS4_EDS_PATH,
                         increments_per_rev=node.increments_per_rev,
                         rated_torque_uNm=node.units().rated_torque_uNm,
-                        nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis))
+                        nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis),
+                        power_on_position_rad=hardware.power_on_positions_rad.get(name, 0.0))
 
 
 def _cia402_device(name: str, node: Cia402NodeConfig, hardware: SimulatedHardware
@@ -281,7 +292,9 @@ def _cia402_device(name: str, node: Cia402NodeConfig, hardware: SimulatedHardwar
     return VirtualCia402Drive(node.node_id, name, od_path=node.od_file or CIA402_EDS_PATH,
                               increments_per_rev=node.increments_per_rev,
                               rated_torque_nm=node.rated_torque_nm,
-                              nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis))
+                              nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis),
+                              power_on_position_rad=hardware.power_on_positions_rad.get(name,
+                                                                                        0.0))
 
 
 def _encoder_device(name: str, node: EncoderNodeConfig, hardware: SimulatedHardware
@@ -299,7 +312,7 @@ def _force_sensor_device(name: str, node: ForceSensorNodeConfig, hardware: Simul
 
 
 def _drive_frames(drive: Drive) -> list[int]:
-    """Every TPDO and the largest RPDO: a drive sends one RPDO per cycle, by mode."""
+    """Every TPDO and the largest RPDO: a drive sends the one RPDO of its mode per cycle."""
     return [*(layout.size for layout in drive.tpdos), max(layout.size for layout in drive.rpdos)]
 
 
@@ -315,8 +328,8 @@ class NodeKind:
     procedure (procedures.base.NodeRole)."""
 
     model: type[NodeBase]
-    driver: Callable[[MasterNetwork, Any, float], Any]
-    """(network, node config, cycle period in s) -> driver, sending nothing yet."""
+    driver: Callable[[MasterNetwork, Any, RunSettings], Any]
+    """(network, node config, the run's settings) -> driver, sending nothing yet."""
     device: Callable[[str, Any, SimulatedHardware], VirtualDevice]
     """(node name, node config, the simulated bench's plant) -> virtual device."""
     cycle_frames: Callable[[Any], list[int]]
@@ -371,10 +384,13 @@ class Nodes:
             driver.configure()
 
 
-def build_nodes(network: MasterNetwork, config: RunConfig) -> Nodes:
-    """The driver of every [nodes.NAME] of `config`, constructed but not yet configured."""
+def build_nodes(network: MasterNetwork, config: RunConfig,
+                drive_feedback: frozenset[Feedback] = ALL_FEEDBACK) -> Nodes:
+    """The driver of every [nodes.NAME] of `config`, constructed but not yet configured;
+    the drives send `drive_feedback` besides statusword and position."""
     kinds = {name: NODE_KINDS[node.kind] for name, node in config.nodes.items()}
-    drivers = {name: kinds[name].driver(network, node, config.bench.cycle_period_s)
+    run = RunSettings(config.bench.cycle_period_s, drive_feedback)
+    drivers = {name: kinds[name].driver(network, node, run)
                for name, node in config.nodes.items()}
     frames = [0, *(dlc for name, d in drivers.items() for dlc in kinds[name].cycle_frames(d))]
     return Nodes(drivers, {name: d for name, d in drivers.items() if kinds[name].is_drive},

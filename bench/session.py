@@ -235,7 +235,7 @@ class _Run:
         assert bus_spec is not None
         network = MasterNetwork(self._open_bus(bus_spec), on_frame=self.trace.on_frame,
                                 idle=None if self.sim is None else self.sim.poll)
-        nodes = build_nodes(network, config)
+        nodes = build_nodes(network, config, type(self.procedure).drive_feedback)
         self.record.bus_load = nodes.check_bus_load(bench.cycle_period_s, bench.bitrate, stderr)
         clock_type = RealtimeClock if realtime else LockstepClock
         self.clock = clock_type(network, bench.cycle_period_s, tuple(nodes.drivers.values()))

@@ -11,10 +11,12 @@ attributes. PPM moves and homing are started by SDO and waited for on the status
 Device units are those of CiA 402: velocities in increments/s, motor rated torque 0x6076 in
 mN m. A drive that differs says so in a subclass (drivers.epos).
 
-PDO layout (TPDOs synchronous, every SYNC; RPDOs applied at once, type 255):
-  TPDO1 statusword, position actual, torque actual   TPDO2 velocity actual
-  RPDO1 controlword, target torque, target position  (sent in CST and CSP)
-  RPDO2 controlword, target velocity                 (sent in CSV)
+PDO layout (TPDOs synchronous, every SYNC; RPDOs applied at once, type 255), each carrying
+only what its mode or the run needs, so a 1 kHz cycle leaves the bus its headroom:
+  TPDO1 statusword, position actual
+  TPDO2 velocity actual, torque actual  (those of `DriveConfig.feedback`; none: not mapped)
+  RPDO1 target torque (sent in CST)   RPDO2 target position (CSP)   RPDO3 target velocity (CSV)
+The controlword goes by SDO only, so no cyclic frame can repeat an old one.
 """
 
 from __future__ import annotations
@@ -27,10 +29,10 @@ from canopen.objectdictionary import ObjectDictionary
 
 from drivers.canopen_node import CanopenNode
 from drivers.cyclic_setpoints import CyclicSetpoints
-from drivers.drive_config import DriveConfig, SdoWrite, configuration_writes
+from drivers.drive_config import DriveConfig, Feedback, SdoWrite, configuration_writes
 from drivers.drive_limits import DriveLimits
 from drivers.drive_waits import Step, all_bits, wait_state, wait_status
-from drivers.errors import BusTimeout, DeviceFaultError
+from drivers.errors import BusTimeout, DeviceFaultError, NotReceivedError
 from drivers.network import MasterNetwork
 from drivers.pdo_config import PdoKind
 from protocols.cia402 import (
@@ -66,14 +68,13 @@ from protocols.units import DriveUnits, RatedTorqueUnit, VelocityUnit
 
 log = logging.getLogger(__name__)
 
-TPDO_OBJECTS = (
-    ((STATUSWORD, 0), (POSITION_ACTUAL_VALUE, 0), (TORQUE_ACTUAL_VALUE, 0)),
-    ((VELOCITY_ACTUAL_VALUE, 0),),
-)
-RPDO_OBJECTS = (
-    ((CONTROLWORD, 0), (TARGET_TORQUE, 0), (TARGET_POSITION, 0)),
-    ((CONTROLWORD, 0), (TARGET_VELOCITY, 0)),
-)
+TPDO1_OBJECTS = ((STATUSWORD, 0), (POSITION_ACTUAL_VALUE, 0))
+FEEDBACK_OBJECTS = {Feedback.VELOCITY: (VELOCITY_ACTUAL_VALUE, 0),
+                    Feedback.TORQUE: (TORQUE_ACTUAL_VALUE, 0)}
+"""What TPDO2 maps for each actual value a run asks for, in this order."""
+RPDO_OBJECTS = {Mode.CST: (TARGET_TORQUE, 0), Mode.CSP: (TARGET_POSITION, 0),
+                Mode.CSV: (TARGET_VELOCITY, 0)}
+"""The one object the RPDO of each cyclic mode carries: RPDO1, RPDO2, RPDO3 in this order."""
 TPDO_TRANSMISSION = 1  # every SYNC
 RPDO_TRANSMISSION = TRANSMISSION_EVENT_PROFILE  # applied on reception
 CIA402_HOMING_METHODS = frozenset((*range(1, 15), *range(17, 31), 33, 34, 35, 37))
@@ -92,8 +93,10 @@ class Cia402Drive(CanopenNode):
     """One CiA 402 axis on the master side.
 
     Fed by the TPDOs of each cycle (SI, motor shaft): statusword, position_rad,
-    velocity_rad_s, torque_nm; `fresh` is True once both TPDOs of the current SYNC cycle have
-    arrived. Commands raise the pending DeviceFaultError (see CanopenNode) until fault_reset.
+    velocity_rad_s, torque_nm, each raising NotReceivedError until the node has sent it (an
+    SDO read of the statusword or of the position counts); `fresh` is True once both TPDOs of
+    the current SYNC cycle have arrived. Commands raise the pending DeviceFaultError (see
+    CanopenNode) until fault_reset.
     """
 
     rated_torque_unit: ClassVar[RatedTorqueUnit] = RatedTorqueUnit.MILLI_NM
@@ -114,20 +117,28 @@ class Cia402Drive(CanopenNode):
         self.limits = limits
         self.setpoints = CyclicSetpoints(units, self.velocity, limits, self.config.cycle_period_s)
         self.mode: Mode | None = None
-        self.statusword = 0
-        self.position_rad = 0.0
-        self.velocity_rad_s = 0.0
-        self.torque_nm = 0.0
+        self._statusword: int | None = None
+        self._position_rad: float | None = None
+        self._velocity_rad_s: float | None = None
+        self._torque_nm: float | None = None
+        self.feedback = self.config.feedback
+        feedback = [FEEDBACK_OBJECTS[f] for f in Feedback if f in self.feedback]
         self.tpdos = tuple(self.pdo_layout(PdoKind.TPDO, n, objects, TPDO_TRANSMISSION)
-                           for n, objects in enumerate(TPDO_OBJECTS, start=1))
-        self.rpdos = tuple(self.pdo_layout(PdoKind.RPDO, n, objects, RPDO_TRANSMISSION)
-                           for n, objects in enumerate(RPDO_OBJECTS, start=1))
+                           for n, objects in enumerate((TPDO1_OBJECTS, feedback), start=1)
+                           if objects)
+        self.rpdos = tuple(self.pdo_layout(PdoKind.RPDO, n, (target,), RPDO_TRANSMISSION)
+                           for n, target in enumerate(RPDO_OBJECTS.values(), start=1))
+        self._rpdo_by_mode = dict(zip(RPDO_OBJECTS, self.rpdos, strict=True))
         self.expected_tpdo_cob_ids = tuple(layout.can_id for layout in self.tpdos)
-        self._stamps = [-1, -1]
+        self.controlword = 0
+        """The controlword last written (by SDO)."""
+        self._stamps = [-1] * len(self.tpdos)
         self._unpack_tpdo1 = self.tpdos[0].unpack_integers
-        self._unpack_tpdo2 = self.tpdos[1].unpack_integers
         network.subscribe(self.expected_tpdo_cob_ids[0], self._on_tpdo1)
-        network.subscribe(self.expected_tpdo_cob_ids[1], self._on_tpdo2)
+        if len(self.tpdos) > 1:
+            self._unpack_tpdo2 = self.tpdos[1].unpack_integers
+            self._velocity_in_tpdo2 = Feedback.VELOCITY in self.feedback
+            network.subscribe(self.expected_tpdo_cob_ids[1], self._on_tpdo2)
 
     # --- set-up -----------------------------------------------------------------------------
     def configure(self) -> None:
@@ -150,6 +161,43 @@ class Cia402Drive(CanopenNode):
         return configuration_writes(self.config, self.limits, self.units, self.velocity,
                                     self.rated_torque_unit)
 
+    # --- what the node sent -----------------------------------------------------------------
+    @property
+    def statusword(self) -> int:
+        """The last statusword received (TPDO or SDO); NotReceivedError before the first."""
+        word = self._statusword
+        if word is None:
+            raise NotReceivedError(self.node_id, "statusword")
+        return word
+
+    @property
+    def position_rad(self) -> float:
+        """Position actual of the last TPDO, or of the SDO read that holds it (rad)."""
+        value = self._position_rad
+        if value is None:
+            raise NotReceivedError(self.node_id, "position actual")
+        return value
+
+    @property
+    def velocity_rad_s(self) -> float:
+        """Velocity actual of the last TPDO (rad/s)."""
+        value = self._velocity_rad_s
+        if value is None:
+            raise self._not_received(Feedback.VELOCITY)
+        return value
+
+    @property
+    def torque_nm(self) -> float:
+        """Torque actual of the last TPDO (N m)."""
+        value = self._torque_nm
+        if value is None:
+            raise self._not_received(Feedback.TORQUE)
+        return value
+
+    def _not_received(self, feedback: Feedback) -> NotReceivedError:
+        mapped = "" if feedback in self.feedback else " (not mapped: the run does not read it)"
+        return NotReceivedError(self.node_id, feedback.value + mapped)
+
     # --- CiA 402 states ---------------------------------------------------------------------
     @property
     def state(self) -> State:
@@ -158,12 +206,12 @@ class Cia402Drive(CanopenNode):
 
     def read_statusword(self) -> int:
         """Read 0x6041 by SDO (also updates `statusword`)."""
-        self.statusword = int(self.sdo.read(STATUSWORD))
-        return self.statusword
+        word = self._statusword = int(self.sdo.read(STATUSWORD))
+        return word
 
     def check(self) -> None:
         """Raise the pending fault (EMCY, or fault bit of the statusword) or a lost heartbeat."""
-        if self.fault is None and self.statusword & Statusword.FAULT:
+        if self.fault is None and (self._statusword or 0) & Statusword.FAULT:
             self._record_device_fault()
         super().check()
 
@@ -228,14 +276,14 @@ class Cia402Drive(CanopenNode):
         """Walk the CiA 402 state machine to `target`, one acknowledged controlword at a time."""
         state = self.state
         for controlword in controlword_path(state, target):
-            expected = next_state(state, controlword, self.setpoints.controlword)
+            expected = next_state(state, controlword, self.controlword)
             self._write_controlword(controlword)
             state = self._wait_state((expected,))
 
     def _write_controlword(self, controlword: int) -> None:
-        """Write 0x6040 by SDO and keep the RPDO copy in step, so cyclic RPDOs never undo it."""
+        """Write 0x6040 by SDO (the only way it reaches the drive)."""
         self.sdo.write(CONTROLWORD, 0, controlword)
-        self.setpoints.controlword = controlword
+        self.controlword = controlword
 
     def _wait_state(self, states: tuple[State, ...], fault_is_error: bool = True) -> State:
         return wait_state(self, states, self.config.state_timeout_s, fault_is_error)
@@ -261,6 +309,7 @@ class Cia402Drive(CanopenNode):
         """Make every set-point hold the drive where it is, in the buffers and on the device."""
         mode = self.mode if mode is None else mode
         position = int(self.sdo.read(POSITION_ACTUAL_VALUE))
+        self._position_rad = self.units.increments_to_rad(position)
         self.setpoints.hold(position)
         if mode is Mode.CSP:
             self.sdo.write(TARGET_POSITION, 0, position)
@@ -292,34 +341,38 @@ class Cia402Drive(CanopenNode):
         self.setpoints.set_velocity(velocity_rad_s)
 
     def send_rpdos(self) -> None:
-        """Send this cycle's set-points: RPDO1 in CST/CSP, RPDO2 in CSV, nothing otherwise."""
+        """Send this cycle's set-point in the RPDO of the mode (CST, CSP, CSV); nothing in
+        the other modes."""
         mode, setpoints = self.mode, self.setpoints
-        if mode is Mode.CST or mode is Mode.CSP:
-            rpdo = self.rpdos[0]
-            self.network.send(rpdo.can_id, rpdo.pack((setpoints.controlword,
-                                                      setpoints.torque_permille,
-                                                      setpoints.position_increments)))
+        if mode is Mode.CST:
+            value = setpoints.torque_permille
+        elif mode is Mode.CSP:
+            value = setpoints.position_increments
         elif mode is Mode.CSV:
-            rpdo = self.rpdos[1]
-            self.network.send(rpdo.can_id, rpdo.pack((setpoints.controlword,
-                                                      setpoints.velocity_value)))
+            value = setpoints.velocity_value
+        else:
+            return
+        rpdo = self._rpdo_by_mode[mode]
+        self.network.send(rpdo.can_id, rpdo.pack((value,)))
 
     # --- TPDOs ------------------------------------------------------------------------------
     @property
     def fresh(self) -> bool:
-        """True when both TPDOs have arrived since the last SYNC."""
+        """True when every TPDO has arrived since the last SYNC."""
         sync_count = self.network.sync_count
-        return self._stamps[0] == sync_count and self._stamps[1] == sync_count
+        return all(stamp == sync_count for stamp in self._stamps)
 
     def _on_tpdo1(self, data: bytes | bytearray, _timestamp_s: float) -> None:
-        self.statusword, position, torque = self._unpack_tpdo1(data)
-        self.position_rad = self.units.increments_to_rad(position)
-        self.torque_nm = self.units.permille_to_nm(torque)
+        self._statusword, position = self._unpack_tpdo1(data)
+        self._position_rad = self.units.increments_to_rad(position)
         self._stamps[0] = self.network.mark_fresh(self._stamps[0])
 
     def _on_tpdo2(self, data: bytes | bytearray, _timestamp_s: float) -> None:
-        (velocity,) = self._unpack_tpdo2(data)
-        self.velocity_rad_s = self.velocity.to_rad_s(velocity)
+        values = self._unpack_tpdo2(data)
+        if self._velocity_in_tpdo2:
+            self._velocity_rad_s = self.velocity.to_rad_s(values[0])
+        if len(values) > self._velocity_in_tpdo2:
+            self._torque_nm = self.units.permille_to_nm(values[-1])
         self._stamps[1] = self.network.mark_fresh(self._stamps[1])
 
     # --- profile position and homing --------------------------------------------------------
@@ -387,7 +440,7 @@ class Cia402Drive(CanopenNode):
 
     def _raise_bit4(self, bits: int) -> None:
         """Controlword bit 4 (new set-point, homing start) acts on its 0 -> 1 edge."""
-        if self.setpoints.controlword & Controlword.NEW_SETPOINT:
+        if self.controlword & Controlword.NEW_SETPOINT:
             self._write_controlword(Controlword.ENABLE_OPERATION)
         self._write_controlword(Controlword.ENABLE_OPERATION | bits)
 

@@ -1,8 +1,7 @@
 """The cyclic set-points of a CiA 402 drive (CST, CSP, CSV), checked in SI, kept in device units.
 
 Each set-point is checked against the drive's safety limits before it is converted and stored;
-the drive packs the stored values into its RPDO at the next `send_rpdos`. The controlword is
-kept here too, so the cyclic RPDO always carries the one last written by SDO.
+the drive packs the stored value of its mode into that mode's RPDO at the next `send_rpdos`.
 """
 
 from __future__ import annotations
@@ -12,8 +11,8 @@ from protocols.units import DriveUnits, VelocityScale
 
 
 class CyclicSetpoints:
-    """Controlword, target torque (per-mille), target position (increments, and rad for the
-    step check) and target velocity (device unit) of one drive."""
+    """Target torque (per-mille), target position (increments, and rad for the step check)
+    and target velocity (device unit) of one drive."""
 
     def __init__(self, units: DriveUnits, velocity: VelocityScale, limits: DriveLimits,
                  cycle_period_s: float) -> None:
@@ -21,7 +20,6 @@ class CyclicSetpoints:
         self.velocity = velocity
         self.limits = limits
         self.cycle_period_s = cycle_period_s
-        self.controlword = 0
         self.torque_permille = 0
         self.position_increments = 0
         self.position_rad = 0.0

@@ -8,6 +8,7 @@ has writable.
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 from drivers.canopen_node import NodeConfig
@@ -29,6 +30,17 @@ SdoWrite = tuple[int, int, int]
 """(index, sub-index, value) of one configuration write."""
 
 
+class Feedback(enum.Enum):
+    """Actual values a drive can send every SYNC besides its statusword and position (TPDO2),
+    mapped only for a run that reads them, so the cycle leaves the bus its headroom."""
+
+    VELOCITY = "velocity actual"
+    TORQUE = "torque actual"
+
+
+ALL_FEEDBACK = frozenset(Feedback)
+
+
 @dataclass(frozen=True)
 class DriveConfig(NodeConfig):
     """Drive settings written at configuration (motor shaft, SI).
@@ -37,7 +49,8 @@ class DriveConfig(NodeConfig):
     deceleration, quick-stop deceleration in rad/s^2; following_error_window_rad (None: keep
     the device's); device_limit_margin_rad: how far outside the safety range the drive's own
     software limits 0x607D sit; state_timeout_s: longest wait for a CiA 402 state or mode;
-    halt_timeout_s: longest wait for a quick stop to come to rest in `safe_stop`.
+    halt_timeout_s: longest wait for a quick stop to come to rest in `safe_stop`;
+    feedback: the actual values besides statusword and position the drive sends every SYNC.
     """
 
     profile_velocity_rad_s: float | None = None
@@ -48,6 +61,7 @@ class DriveConfig(NodeConfig):
     device_limit_margin_rad: float = 0.1
     state_timeout_s: float = 0.5
     halt_timeout_s: float = 0.5
+    feedback: frozenset[Feedback] = ALL_FEEDBACK
 
 
 def configuration_writes(config: DriveConfig, limits: DriveLimits, units: DriveUnits,

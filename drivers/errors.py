@@ -51,6 +51,17 @@ class NodeMissingError(CanopenError):
                          f"within {waited_s:.3g} s")
 
 
+class NotReceivedError(CanopenError):
+    """A driver was asked for a value the node has not sent (before its first TPDO, or an
+    actual value the run does not map): drivers present only what they received."""
+
+    def __init__(self, node_id: int, what: str) -> None:
+        self.node_id = node_id
+        self.what = what
+        super().__init__(f"node {node_id}: {what} not received yet (no TPDO or SDO answer "
+                         f"has carried it since the node started)")
+
+
 class HeartbeatLostError(CanopenError):
     """A monitored node's heartbeat stopped (time base chosen by the caller, in s)."""
 

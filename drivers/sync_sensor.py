@@ -5,6 +5,7 @@ from __future__ import annotations
 from canopen.objectdictionary import ObjectDictionary
 
 from drivers.canopen_node import CanopenNode, NodeConfig
+from drivers.errors import NotReceivedError
 from drivers.network import MasterNetwork
 from drivers.pdo_config import PdoKind
 
@@ -12,8 +13,9 @@ TPDO_TRANSMISSION = 1  # every SYNC
 
 
 class SyncSensor(CanopenNode):
-    """Maps `value_object` (index, sub) alone into TPDO1, synchronous; `raw_value` holds the
-    last value received, in device units. Subclasses convert it to SI."""
+    """Maps `value_object` (index, sub) alone into TPDO1, synchronous; `raw_value` is the
+    last value received, in device units (NotReceivedError before the first TPDO or
+    `read_raw`). Subclasses convert it to SI."""
 
     def __init__(self, network: MasterNetwork, node_id: int, od: ObjectDictionary,
                  value_object: tuple[int, int], config: NodeConfig | None = None) -> None:
@@ -21,7 +23,7 @@ class SyncSensor(CanopenNode):
         self.value_object = value_object
         self.tpdo = self.pdo_layout(PdoKind.TPDO, 1, (value_object,), TPDO_TRANSMISSION)
         self.expected_tpdo_cob_ids = (self.tpdo.can_id,)
-        self.raw_value: int | float = 0
+        self._raw_value: int | float | None = None
         self._unpack = self.tpdo.unpack
         self._stamp = -1
         network.subscribe(self.tpdo.can_id, self._on_tpdo)
@@ -40,7 +42,15 @@ class SyncSensor(CanopenNode):
         if not isinstance(value, int | float):
             raise TypeError(f"node {self.node_id}: process value 0x{self.value_object[0]:04X}:"
                             f"{self.value_object[1]:02X} is not a number ({value!r})")
-        self.raw_value = value
+        self._raw_value = value
+        return value
+
+    @property
+    def raw_value(self) -> int | float:
+        """The last process value received (device units)."""
+        value = self._raw_value
+        if value is None:
+            raise NotReceivedError(self.node_id, "process value")
         return value
 
     @property
@@ -49,5 +59,5 @@ class SyncSensor(CanopenNode):
         return self._stamp == self.network.sync_count
 
     def _on_tpdo(self, data: bytes | bytearray, _timestamp_s: float) -> None:
-        (self.raw_value,) = self._unpack(data)
+        (self._raw_value,) = self._unpack(data)
         self._stamp = self.network.mark_fresh(self._stamp)

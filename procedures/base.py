@@ -17,6 +17,7 @@ from typing import Any, ClassVar, Protocol, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from drivers.drive_config import ALL_FEEDBACK, Feedback
 from drivers.interfaces import Drive, Driver
 from drivers.tracker import Tracker
 from procedures.reporting import ReportSection
@@ -131,6 +132,10 @@ class Procedure:
 
     parameters: ClassVar[type[ProcedureParameters]] = ProcedureParameters
     measurements: ClassVar[tuple[Measurement, ...]] = ()
+    drive_feedback: ClassVar[frozenset[Feedback]] = ALL_FEEDBACK
+    """The actual values the procedure reads from its drives besides statusword and position
+    (velocity, torque): only these are mapped, so the bus keeps its headroom; a drive
+    raises NotReceivedError for one that is not."""
 
     @classmethod
     def required_nodes(cls, params: Any) -> Mapping[str, NodeRole]:

@@ -105,6 +105,7 @@ class CircleTracking(Procedure):
     """Plan soft and stiff, follow both with the sliders, compare tracker errors."""
 
     parameters = CircleTrackingParameters
+    drive_feedback = frozenset()  # the sliders' positions only
     measurements = (
         *(Measurement(f"{kind}_error_{run}{suffix}", "mm", low=0.0,
                       description=f"{kind} tracking error of the {run} run{note}")

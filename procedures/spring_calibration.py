@@ -90,6 +90,7 @@ class SpringCalibration(Procedure):
     """Clamped end-effector, stepped spring extensions, line fit per cable."""
 
     parameters = SpringCalibrationParameters
+    drive_feedback = frozenset()  # the sliders' positions only
     measurements = (
         *(Measurement(f"spring_rate_{i}", "N/mm", low=0.0,
                       description=f"fitted spring rate of cable {i}") for i in CABLES),

@@ -120,6 +120,7 @@ class StiffnessModulation(Procedure):
     """Plan per objective and mode, move there, measure K by perturbation forces."""
 
     parameters = StiffnessModulationParameters
+    drive_feedback = frozenset()  # the sliders' positions only
     measurements = (
         Measurement("isotropy_tension_only", "", low=1.0,
                     description="lambda_max/lambda_min planned with the base fixed"),

@@ -63,6 +63,7 @@ class StiffnessSettling(Procedure):
     """Settling time and stiffness velocity at maximum activation, symmetric presets."""
 
     parameters = StiffnessSettlingParameters
+    drive_feedback = frozenset()  # the motors' positions only
     measurements = (
         Measurement("sigma_max_unloaded", "N m/rad",
                     description="stiffness at zero load, rated preset (probe fit)"),

@@ -63,6 +63,7 @@ class TorqueDeformation(Procedure):
     """Quasi-static torque cycles of the loaded link per preset; curves, fit, repeatability."""
 
     parameters = TorqueDeformationParameters
+    drive_feedback = frozenset()  # the motors' positions only
     measurements = DEFORMATION_MEASUREMENTS
 
     @classmethod

@@ -60,6 +60,7 @@ class VsaDatasheet(Procedure):
     """Table I of the VSA-HD: torque, stiffness, stiffness velocity and speed figures."""
 
     parameters = VsaDatasheetParameters
+    drive_feedback = frozenset()  # the motors' positions only
     measurements = (*LIMIT_MEASUREMENTS, *DEFORMATION_MEASUREMENTS, *SETTLING_MEASUREMENTS)
 
     @classmethod

@@ -21,7 +21,8 @@ def mixed_seed(*seeds: int) -> int:
 
 
 def simulated_bench(bus: can.BusABC, config: RunConfig, plant: Plant, *, bench: str,
-                    default_sensors: Mapping[str, str], realtime: bool) -> SimBench:
+                    default_sensors: Mapping[str, str], realtime: bool,
+                    power_on_positions_rad: Mapping[str, float] | None = None) -> SimBench:
     """The virtual device of every [nodes.NAME] (the kind's factory in NODE_KINDS) on `plant`,
     with the faults of [sim], behind `bus`.
 
@@ -29,8 +30,10 @@ def simulated_bench(bus: can.BusABC, config: RunConfig, plant: Plant, *, bench: 
     bench.substeps, every [nodes.NAME] and sim.faults; `default_sensors` names, per node
     kind, the plant sensor a sensor node reads when its config names none. A node the plant
     cannot serve (no axis or sensor of that name) is a ConfigError naming it.
+    `power_on_positions_rad` gives, by plant axis, the position actual (rad) its drive shows
+    at power-up (0 where absent: an incremental encoder).
     """
-    hardware = SimulatedHardware(bench, plant, default_sensors)
+    hardware = SimulatedHardware(bench, plant, default_sensors, power_on_positions_rad or {})
     devices = [NODE_KINDS[node.kind].device(name, node, hardware)
                for name, node in config.nodes.items()]
     faults = [FaultInjection(f.kind, f.node_id, f.at_s, f.emcy_code) for f in config.sim.faults]

@@ -31,6 +31,9 @@ class SingleDrivePlant(StrictModel):
     stop_low_rad: float = Field(-math.inf, allow_inf_nan=True)
     """Hard stops of the shaft (rad); -inf/inf for none."""
     stop_high_rad: float = Field(math.inf, allow_inf_nan=True)
+    power_on_position_rad: float = Field(0.0, ge=-1e6, le=1e6)
+    """The position actual (rad) every drive shows at power-up: a drive that does not power
+    up at zero (an absolute encoder, or a drive left where a previous session put it)."""
 
     @model_validator(mode="after")
     def _stops_ordered(self) -> Self:
@@ -55,8 +58,10 @@ def build_single_drive(bus: can.BusABC, config: RunConfig, realtime: bool = Fals
     params = free_motor_params(config.plant)
     plant = FreeMotorPlant([params] * len(axes), axes)
     sensors = {"encoder": f"{axes[0]}_angle_rad", "force_sensor": "force_n"}
+    power_on = dict.fromkeys(axes, config.plant.power_on_position_rad)
     return Simulation(simulated_bench(bus, config, plant, bench="single-drive",
-                                      default_sensors=sensors, realtime=realtime))
+                                      default_sensors=sensors, realtime=realtime,
+                                      power_on_positions_rad=power_on))
 
 
 BENCH = BenchDefinition(

@@ -35,8 +35,10 @@ def build_vsa_hd(bus: can.BusABC, config: RunConfig, realtime: bool = False) -> 
     drives on its axes "motor1" and "motor2", the output encoder and the clamp sensor."""
     assert isinstance(config.plant, VsaPlantParams)
     plant = VsaPlant(plant_params(config.plant, config.sim.seed))
+    power_on = dict(zip(plant.axes, config.plant.power_on_positions_rad, strict=True))
     return Simulation(simulated_bench(bus, config, plant, bench="vsa-hd",
-                                      default_sensors=SENSORS, realtime=realtime))
+                                      default_sensors=SENSORS, realtime=realtime,
+                                      power_on_positions_rad=power_on))
 
 
 BENCH = BenchDefinition(

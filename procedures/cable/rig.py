@@ -101,11 +101,12 @@ class CableRig:
         high = min(s.slider_limits.travel_m[1] for s in self.sliders)
         speed_m_s = min(s.slider_limits.max_speed_m_s for s in self.sliders)
         self.max_speed_m_s = speed_m_s
+        unknown = np.full(6, math.nan)  # until `enable` has the sliders' positions
         self.guard = ExtensionGuard(params, (low, high), speed_m_s * ctx.cycle_period_s,
-                                    settings.guard_margin_m, self.positions_m())
+                                    settings.guard_margin_m, unknown)
         self.monitor = CableMonitor(params, settings.tracker_max_gap_s,
                                     settings.slack_extension_m)
-        self.target_m = self.positions_m()
+        self.target_m = unknown.copy()
         self.pose_m: Array | None = None
         """Last valid tracked end-effector position (m), None before the first one."""
         self.signals: dict[str, float] = dict.fromkeys(self._signal_names(extra_signals),

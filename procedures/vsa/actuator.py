@@ -3,9 +3,11 @@
 Nodes by name (bench/configs/vsa-hd.toml): drives "motor1" (q1, moves the link) and "motor2"
 (q2, the stiffness preset), the output encoder "output" and the clamp's torque sensor
 "clamp_torque". Angles are the paper's: th1, th2 after the first stage (drive angle / stage
-ratio), the link angle q from the output encoder. Both drives run in CST under the master's
-position loop (procedures.vsa.position_loop); a motor can instead take an open-loop torque
-(maximum activation, braking, ramps).
+ratio), the link angle q from the output encoder. The drives' angles count from where they
+stood at `enable`: a procedure starts with the actuator relaxed (preset 0, the bar hanging),
+wherever the drives' position counters were at power-up or the last run left them. Both
+drives run in CST under the master's position loop (procedures.vsa.position_loop); a motor
+can instead take an open-loop torque (maximum activation, braking, ramps).
 
 Every cycle records the signals below (SI); `phase` numbers the step a procedure is in
 (`Phase`). A link angle beyond `link_limit_rad` aborts the run before the hard stops.
@@ -73,7 +75,8 @@ class VsaActuator:
                                       drive.limits.torque_nm)
                           for j, drive in zip(inertias, self.drives, strict=True))
         self.phase = Phase.HOLD
-        self._reference_rad = [0.0, 0.0]  # motor shafts
+        self._origin_rad = [0.0, 0.0]  # motor shafts at enable: th1 = th2 = 0 there
+        self._reference_rad = [0.0, 0.0]  # motor shafts, the drives' own frame
         self._open_loop_nm: list[float | None] = [None, None]
         self._feedforward_nm = [0.0, 0.0]
         self._torque_nm = [0.0, 0.0]
@@ -83,12 +86,12 @@ class VsaActuator:
     @property
     def th1_rad(self) -> float:
         """Motor 1 after the first stage (rad)."""
-        return self.drives[0].position_rad / self.stage
+        return self._stage_angle(0, self.drives[0].position_rad)
 
     @property
     def th2_rad(self) -> float:
         """Motor 2 after the first stage: the stiffness preset (rad)."""
-        return self.drives[1].position_rad / self.stage
+        return self._stage_angle(1, self.drives[1].position_rad)
 
     @property
     def link_rad(self) -> float:
@@ -103,7 +106,12 @@ class VsaActuator:
     @property
     def references_rad(self) -> tuple[float, float]:
         """The loops' present references th1, th2 (rad, after the stage)."""
-        return self._reference_rad[0] / self.stage, self._reference_rad[1] / self.stage
+        reference = self._reference_rad
+        return self._stage_angle(0, reference[0]), self._stage_angle(1, reference[1])
+
+    def _stage_angle(self, motor: int, drive_rad: float) -> float:
+        """A drive angle of `motor` (rad, the drive's frame) as th after the stage (rad)."""
+        return (drive_rad - self._origin_rad[motor]) / self.stage
 
     @property
     def motor_torques_nm(self) -> tuple[float, float]:
@@ -117,10 +125,15 @@ class VsaActuator:
 
     # --- commands ---------------------------------------------------------------------------
     def enable(self) -> None:
-        """Both drives to CST and OPERATION ENABLED, holding where they are."""
+        """Both drives to CST and OPERATION ENABLED, holding where they are, which becomes
+        th1 = th2 = 0; the link encoder and the clamp sensor read by SDO, so every value the
+        actuator shows has come from the bus before the first cycle."""
         for drive in self.drives:
             drive.set_mode(Mode.CST)
             drive.enable()
+        self._origin_rad = [drive.position_rad for drive in self.drives]
+        self.encoder.read_raw()
+        self.clamp.read_raw()
         self.hold_here()
 
     def hold_here(self, motors: Sequence[int] = (0, 1)) -> None:
@@ -138,7 +151,7 @@ class VsaActuator:
         loops' torque feed-forward (N m at the shafts; None keeps it)."""
         for m, angle in enumerate((th1_rad, th2_rad)):
             if angle is not None:
-                self._reference_rad[m] = angle * self.stage
+                self._reference_rad[m] = self._origin_rad[m] + angle * self.stage
         if feedforward_nm is not None:
             self._feedforward_nm = list(feedforward_nm)
 
@@ -162,8 +175,9 @@ class VsaActuator:
                                                         self.link_limit_rad), "rad")
         th1, th2 = self.th1_rad, self.th2_rad
         clamp = self.clamp_torque_nm
-        self.ctx.record(th1_rad=th1, th2_rad=th2, th1_reference_rad=self._reference_rad[0]
-                        / self.stage, th2_reference_rad=self._reference_rad[1] / self.stage,
+        th1_reference, th2_reference = self.references_rad
+        self.ctx.record(th1_rad=th1, th2_rad=th2, th1_reference_rad=th1_reference,
+                        th2_reference_rad=th2_reference,
                         link_rad=link, clamp_torque_nm=clamp,
                         motor1_torque_nm=self._torque_nm[0], motor2_torque_nm=self._torque_nm[1],
                         phase=float(self.phase))

@@ -82,6 +82,9 @@ class VirtualCia402Drive(VirtualDrive):
     rated_torque_nm: motor rated torque (N m) to store in 0x6076, in its unit (mN m, as
     CiA 402 has it); None keeps the file's.
     gains: servo gains; default tuned for `nominal_inertia_kg_m2` (kg m^2).
+    power_on_position_rad: the position actual (rad) the drive shows at every power-on,
+    wherever its plant axis stands: 0 for an incremental encoder, else what an absolute
+    encoder reads there (a drive that does not power up at zero).
     """
 
     kind: ClassVar[str] = "cia402"
@@ -94,9 +97,11 @@ class VirtualCia402Drive(VirtualDrive):
                  od_path: str | Path = CIA402_EDS_PATH, increments_per_rev: int = 4096,
                  rated_torque_nm: float | None = None,
                  gains: LoopGains | None = None,
-                 nominal_inertia_kg_m2: float = 1.0e-5) -> None:
+                 nominal_inertia_kg_m2: float = 1.0e-5,
+                 power_on_position_rad: float = 0.0) -> None:
         super().__init__(SlaveNode(node_id, load_od(od_path, node_id)))
         self.axis_ref = axis
+        self.power_on_position_rad = power_on_position_rad
         self.plant: Plant
         self.axis: int  # plant axis index, resolved by bind()
         self.velocity_rad_s: Callable[[], float] = self._unbound
@@ -229,7 +234,7 @@ class VirtualCia402Drive(VirtualDrive):
         self.units = self._drive_units()
         self.loops.limit_nm = self._max_torque_nm()
         self.loops.reset()
-        self.zero_rad = self._position(self.axis)
+        self.zero_rad = self._position(self.axis) - self.power_on_position_rad
         self._modes = {mode: self.create_mode(mode) for mode in self.supported_modes}
         self._select_mode(store.integer(MODES_OF_OPERATION))
         self.state = State.NOT_READY_TO_SWITCH_ON

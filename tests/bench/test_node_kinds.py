@@ -8,10 +8,13 @@ import json
 import typing
 
 import can
+import pytest
 
-from bench.node_kinds import NODE_KINDS
-from bench.session import RunRequest, run_procedure
+from bench.node_kinds import NODE_KINDS, build_nodes
+from bench.session import RunRequest, load_config, run_procedure
+from drivers.network import MasterNetwork
 from procedures.base import NodeRole
+from procedures.registry import PROCEDURES, get_procedure
 from protocols.objects import MOTOR_RATED_TORQUE
 from protocols.sdo import SdoKind, decode_sdo
 
@@ -52,3 +55,18 @@ def test_a_plain_cia402_drive_runs_drive_check_beside_an_epos4(tmp_path) -> None
     trace = str(folder.path / "trace.asc")
     assert _rated_torque_downloads(trace, 2) == [500]        # mN m, as CiA 402 says
     assert _rated_torque_downloads(trace, 1) == [500_000]    # micro-N m on the EPOS4
+
+
+@pytest.mark.parametrize("procedure", sorted(PROCEDURES))
+def test_every_shipped_bench_runs_its_procedures_below_70_percent_bus_load(
+        procedure: str, bus_pair) -> None:
+    """Headroom for SDO, EMCY and retries: the frames a procedure's run exchanges every cycle
+    on its shipped bench (what its drives map for the procedure) take < 70 % of the bus."""
+    entry = get_procedure(procedure)
+    procedure_cls = entry.load()
+    _, config = load_config(entry.default_bench, None, (), None, procedure_cls.parameters)
+    nodes = build_nodes(MasterNetwork(bus_pair[0]), config, procedure_cls.drive_feedback)
+    warnings = io.StringIO()
+    load = nodes.check_bus_load(config.bench.cycle_period_s, config.bench.bitrate, warnings)
+    assert load["load_fraction"] < 0.70 and not load["warning"], load
+    assert warnings.getvalue() == ""

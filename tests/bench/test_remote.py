@@ -64,20 +64,24 @@ def bench(*args: str) -> list[str]:
     return [sys.executable, "-m", "bench.cli", *args]
 
 
-def test_sim_and_run_in_two_processes(remote_bus: str, tmp_path: Path) -> None:
-    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus), cwd=ROOT,
+def test_sim_and_two_runs_in_a_row_in_other_processes(remote_bus: str, tmp_path: Path) -> None:
+    """The second run finds the drive where the first left it (and the simulated drive
+    powered up away from zero): it starts from there."""
+    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus, "--set",
+                                 "plant.power_on_position_rad=12.5"), cwd=ROOT,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         ready = sim.stdout.readline()
         assert ready.startswith("bench sim single-drive: serving on"), sim.stderr.read()
-        run = subprocess.run(bench("run", "drive-check", "--bus", remote_bus, "--out",
-                                   str(tmp_path)), cwd=ROOT, capture_output=True, text=True,
-                             timeout=TIMEOUT_S, check=False)
-        assert run.returncode == 0, run.stderr
-        folder = Path(run.stdout.split()[-1])
-        results = json.loads((folder / "results.json").read_text())
-        assert results["outcome"] == "PASS" and results["bus"] == remote_bus
-        assert results["simulated"] is False and "sim_truth" not in results
+        for _ in range(2):
+            run = subprocess.run(bench("run", "drive-check", "--bus", remote_bus, "--out",
+                                       str(tmp_path)), cwd=ROOT, capture_output=True,
+                                 text=True, timeout=TIMEOUT_S, check=False)
+            assert run.returncode == 0, run.stderr
+            folder = Path(run.stdout.split()[-1])
+            results = json.loads((folder / "results.json").read_text())
+            assert results["outcome"] == "PASS" and results["bus"] == remote_bus
+            assert results["simulated"] is False and "sim_truth" not in results
     finally:
         stop(sim, signal.SIGINT)
     assert sim.returncode == 0, sim.stderr.read()

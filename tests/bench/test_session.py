@@ -54,6 +54,17 @@ def test_drive_check_passes_and_leaves_a_complete_folder(
     assert results["run_id"] in listed and "PASS" in listed and "5/5 in limits" in listed
 
 
+@pytest.mark.parametrize("power_on_rad", [37.5, -81.25])
+def test_a_drive_powered_up_away_from_zero_passes_drive_check_from_where_it_is(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, power_on_rad: float) -> None:
+    code, stderr, results = run(capsys, tmp_path, "--set",
+                                f"plant.power_on_position_rad={power_on_rad}")
+    assert (code, stderr, results["outcome"]) == (0, "", "PASS")
+    signals = pq.read_table(folder_of(results, tmp_path) / "signals.parquet").to_pydict()
+    assert signals["motor1_target_position_rad"][0] == pytest.approx(power_on_rad, abs=0.01)
+    assert signals["motor1_position_rad"][0] == pytest.approx(power_on_rad, abs=0.01)
+
+
 def test_same_seed_gives_identical_measurements(capsys: pytest.CaptureFixture[str],
                                                 tmp_path: Path) -> None:
     first = run(capsys, tmp_path, "--seed", "7")[2]
@@ -146,8 +157,9 @@ def test_interrupt_runs_teardown_and_aborts(capsys: pytest.CaptureFixture[str], 
 def test_bus_load_is_checked_before_the_first_sync(capsys: pytest.CaptureFixture[str],
                                                    tmp_path: Path) -> None:
     code, stderr, results = run(capsys, tmp_path, "--set", "bench.bitrate=500000")
-    assert code == 0 and stderr.startswith("bench: warning: bus load 84% per cycle")
+    assert code == 0 and stderr.startswith("bench: warning: bus load 76% per cycle")
     assert results["bus_load"]["warning"] is True
     code, stderr, results = run(capsys, tmp_path, "--set", "bench.bitrate=125000")
-    assert_aborted(code, stderr, results, "bus load 336.0%")
+    assert_aborted(code, stderr, results, "bus load 304.0%")
     assert results["cycle_stats"] is None  # refused before a clock existed
+

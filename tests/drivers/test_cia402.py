@@ -19,7 +19,7 @@ import sim.epos.drive as sim_epos
 import sim.faults as faults
 import sim.plants.free_motor as free_motor
 from drivers.cia402 import CIA402_HOMING_METHODS, Cia402Drive, quick_stop_done
-from drivers.drive_config import DriveConfig
+from drivers.drive_config import DriveConfig, Feedback
 from drivers.drive_limits import DriveLimits
 from drivers.epos import Epos4Drive
 from drivers.errors import (
@@ -27,6 +27,7 @@ from drivers.errors import (
     DeviceFaultError,
     HeartbeatLostError,
     NodeMissingError,
+    NotReceivedError,
     SafetyLimitError,
 )
 from drivers.network import MasterNetwork
@@ -43,6 +44,7 @@ from protocols.objects import (
     PROFILE_ACCELERATION,
     PROFILE_VELOCITY,
     RPDO_COMMUNICATION,
+    RPDO_MAPPING,
     TPDO_COMMUNICATION,
     TPDO_MAPPING,
 )
@@ -93,8 +95,12 @@ def test_configure_writes_cycle_heartbeat_and_pdo_mapping(single):
     store = sim.device(NODE_ID).node.store
     assert store.get(COMMUNICATION_CYCLE_PERIOD) == 1000
     assert store.get(PRODUCER_HEARTBEAT_TIME) == 100
-    assert [store.get(TPDO_MAPPING, sub) for sub in range(4)] == [3, 0x60410010, 0x60640020,
-                                                                  0x60770010]
+    assert [store.get(TPDO_MAPPING, sub) for sub in range(3)] == [2, 0x60410010, 0x60640020]
+    assert [store.get(TPDO_MAPPING + 1, sub) for sub in range(3)] == [2, 0x606C0020,
+                                                                      0x60770010]
+    # one RPDO per cyclic mode, carrying its set-point alone: CST, CSP, CSV
+    assert [[store.get(RPDO_MAPPING + n, sub) for sub in range(2)] for n in range(3)] == [
+        [1, 0x60710010], [1, 0x607A0020], [1, 0x60FF0020]]
     assert store.get(TPDO_COMMUNICATION, 2) == 1
     assert store.get(TPDO_COMMUNICATION, 1) & 0x7FF == 0x181
     assert store.get(TPDO_COMMUNICATION + 2, 1) >> 31 == 1
@@ -276,13 +282,22 @@ def test_rated_torque_is_written_in_millinewton_metres_and_velocities_in_rpm(off
 
 def test_velocity_tpdo_is_decoded_from_rpm(offline):
     drive = make_drive(Cia402Drive, offline)
-    drive._on_tpdo2(drive.tpdos[1].pack((60,)), 0.0)
+    drive._on_tpdo2(drive.tpdos[1].pack((60, 500)), 0.0)
     assert drive.velocity_rad_s == pytest.approx(2 * math.pi)
-    drive._on_tpdo1(drive.tpdos[0].pack((statusword_for(State.OPERATION_ENABLED), -2048, 500)),
-                    0.0)
+    assert drive.torque_nm == pytest.approx(0.25)
+    drive._on_tpdo1(drive.tpdos[0].pack((statusword_for(State.OPERATION_ENABLED), -2048)), 0.0)
     assert drive.state is State.OPERATION_ENABLED
     assert drive.position_rad == pytest.approx(-math.pi)
-    assert drive.torque_nm == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("feedback", [frozenset(), frozenset({Feedback.TORQUE})])
+def test_a_run_that_reads_less_maps_less(offline, feedback):
+    drive = Cia402Drive(offline, NODE_ID, load_od(CIA402_EDS_PATH, NODE_ID), UNITS, LIMITS,
+                        DriveConfig(feedback=feedback))
+    assert [layout.size for layout in drive.tpdos] == [6, 2][:1 + len(feedback)]
+    assert drive.expected_tpdo_cob_ids == (0x181, 0x281)[:1 + len(feedback)]
+    with pytest.raises(NotReceivedError, match=r"velocity actual \(not mapped: the run does not"):
+        drive.velocity_rad_s  # noqa: B018 - the read is the test
 
 
 def test_cia402_homing_methods_exclude_reserved_and_vendor_ones():
@@ -298,3 +313,12 @@ def test_cia402_homing_methods_exclude_reserved_and_vendor_ones():
 ])
 def test_safe_stop_waits_for_standstill_or_a_drive_that_disabled_itself(state, extra, done):
     assert quick_stop_done(statusword_for(state, extra)) is done
+
+
+def test_no_actual_value_is_presented_before_the_node_sent_it(offline):
+    drive = make_drive(Cia402Drive, offline)
+    for value, what in (("position_rad", "position actual"),
+                        ("velocity_rad_s", "velocity actual"), ("torque_nm", "torque actual"),
+                        ("statusword", "statusword")):
+        with pytest.raises(NotReceivedError, match=f"node 1: {what} not received yet"):
+            getattr(drive, value)

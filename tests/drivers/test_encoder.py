@@ -8,6 +8,7 @@ import pytest
 
 import sim.sensors as sensor_nodes
 from drivers.encoder import Encoder
+from drivers.errors import NotReceivedError
 from protocols.od import ENCODER_EDS_PATH, load_od
 
 NODE_ID = 20
@@ -24,6 +25,8 @@ def test_angle_follows_the_shaft_through_a_gear_and_through_zero(lockstep_bench,
     encoder = Encoder(network, NODE_ID, od, counts_per_rev=4000, gear_ratio=2.0)
     encoder.configure()
     clock.add(encoder)
+    with pytest.raises(NotReceivedError, match=f"node {NODE_ID}: process value not received"):
+        encoder.angle_rad  # noqa: B018 - the read is the test: no value before the first TPDO
     assert sim.device(NODE_ID).node.store.get(0x6001) == 4000
     for angle in (0.0, 1.0, -0.5, -3 * math.pi):
         plant.sensors["output_angle_rad"] = angle

@@ -67,8 +67,9 @@ def test_configure_writes_cycle_heartbeat_and_pdo_mapping(single):
     assert store.get(PRODUCER_HEARTBEAT_TIME) == 100
     assert store.get(MOTOR_RATED_TORQUE) == UNITS.rated_torque_uNm
     assert store.get(MAX_MOTOR_SPEED) == round(LIMITS.velocity_rad_s * 60 / (2 * math.pi))
-    assert [store.get(TPDO_MAPPING, sub) for sub in range(4)] == [3, 0x60410010, 0x60640020,
-                                                                  0x60770010]
+    assert [store.get(TPDO_MAPPING, sub) for sub in range(3)] == [2, 0x60410010, 0x60640020]
+    assert [store.get(TPDO_MAPPING + 1, sub) for sub in range(3)] == [2, 0x606C0020,
+                                                                      0x60770010]
     assert store.get(TPDO_COMMUNICATION, 2) == 1
     assert store.get(TPDO_COMMUNICATION, 1) & 0x7FF == 0x181
     assert store.get(TPDO_COMMUNICATION + 2, 1) >> 31 == 1
@@ -90,8 +91,8 @@ def test_cst_torque_accelerates_the_motor(single):
     # J = 1e-5 kg m^2, 0.1 s of 5 mN m less 1 mN m Coulomb friction: about 40 rad/s
     assert drive.velocity_rad_s == pytest.approx(40.0, rel=0.1)
     assert drive.position_rad > 1.0
-    rpdos = [msg for msg in sent if msg.arbitration_id == 0x201]
-    assert len(rpdos) >= 100 and bytes(rpdos[-1].data)[:2] == b"\x0f\x00"
+    rpdos = [msg for msg in sent if msg.arbitration_id == 0x201]  # CST: the torque alone
+    assert len(rpdos) >= 100 and bytes(rpdos[-1].data) == (10).to_bytes(2, "little")
 
 
 def test_csp_follows_a_position_ramp(single):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import can
+
 from drivers.cia402 import Cia402Drive
 from drivers.drive_config import DriveConfig
 from drivers.drive_limits import DriveLimits
@@ -30,6 +32,12 @@ def test_drives_sliders_and_sensors_satisfy_their_protocols(bus_pair):
                         geometry, slider_limits)
     encoder = Encoder(network, 4, encoder_dictionary(4), 2000)
     force = ForceSensor(network, 5, force_sensor_dictionary(5))
+    # drivers present values only once the nodes sent them: one TPDO of each first
+    for driver in (plain, epos, slider, encoder, force):
+        for cob_id in driver.expected_tpdo_cob_ids:
+            bus_pair[1].send(can.Message(arbitration_id=cob_id, data=bytes(8),
+                                         is_extended_id=False))
+    network.poll(0.5)
     for drive in (plain, epos, slider):
         assert isinstance(drive, Drive) and isinstance(drive, Driver)
         assert not isinstance(drive, Sensor)

@@ -12,7 +12,8 @@ from protocols.cia402 import State
 @pytest.mark.parametrize("changes", [
     (),
     ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
-], ids=["four-bar", "sinh"])
+    ("plant.power_on_positions_rad=[-5.1, 4.4]",),
+], ids=["four-bar", "sinh", "drives-powered-up-away-from-zero"])
 def test_settling_follows_the_truth(run_vsa, changes) -> None:
     run = run_vsa("stiffness-settling", *changes)
     assert run.code == 0, run.results["reason"]

@@ -64,7 +64,9 @@ def test_default_report_puts_the_measured_row_next_to_the_paper(default_datashee
     ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
     ("plant.spring_kind=sinh", "procedure.spring_kind=sinh", "plant.sinh.rate_per_rad=500",
      "plant.sinh.torque_scale_nm=0.02"),
-], ids=["four-bar-rate", "four-bar-geometry", "load", "sinh", "sinh-changed"])
+    ("plant.power_on_positions_rad=[3.7, -2.2]",),
+], ids=["four-bar-rate", "four-bar-geometry", "load", "sinh", "sinh-changed",
+        "drives-powered-up-away-from-zero"])
 def test_figures_follow_the_changed_truth(run_vsa, short_datasheet, changes) -> None:
     run = run_vsa("vsa-datasheet", *short_datasheet, *changes)
     # the sinh preset range is 1.05 rad: the paper's 0.05 % mean repeatability is ~2 motor

@@ -152,6 +152,10 @@ class VsaPlantParams(_Section):
     link: LinkConfig = LinkConfig()
     output_encoder: OutputEncoderConfig = OutputEncoderConfig()
     torque_sensor: TorqueSensorConfig = TorqueSensorConfig()
+    power_on_positions_rad: tuple[float, float] = (0.0, 0.0)
+    """Position actual (rad) of the motor1 and motor2 drives at power-up, the actuator
+    relaxed: drives that do not power up at zero (absolute encoders, or counts a previous
+    session left)."""
     seed: int = Field(0, ge=0)
 
     @model_validator(mode="after")

@@ -203,7 +203,7 @@ def live_bench() -> LiveBench:
 
 def commands_on_the_bus(bench: LiveBench) -> np.ndarray:
     """The six CSP targets (mm, planner order) in force at every SYNC the master sent."""
-    by_cob = {s.rpdos[0].can_id: (k, s) for k, s in enumerate(bench.sliders)}
+    by_cob = {s.rpdos[1].can_id: (k, s) for k, s in enumerate(bench.sliders)}  # CSP's RPDO
     targets = [math.nan] * 6
     rows = []
     for msg in bench.sent:
@@ -211,7 +211,7 @@ def commands_on_the_bus(bench: LiveBench) -> np.ndarray:
             rows.append(list(targets))
         elif msg.arbitration_id in by_cob:
             k, slider = by_cob[msg.arbitration_id]
-            _, _, increments = slider.rpdos[0].unpack(bytes(msg.data))
+            (increments,) = slider.rpdos[1].unpack(bytes(msg.data))
             targets[k] = slider.geometry.position_m(
                 slider.drive.units.increments_to_rad(increments)) * 1e3
     commands = np.array(rows).reshape(-1, 6)
