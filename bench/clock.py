@@ -59,10 +59,33 @@ class SyncNode(Protocol):
         """True when every expected TPDO of the current SYNC cycle has arrived."""
         ...
 
+    def check(self) -> None:
+        """Raise the node's pending fault, or HeartbeatLostError if it fell silent."""
+        ...
+
 
 def expected_tpdos(nodes: Sequence[SyncNode]) -> int:
     """TPDOs the nodes send after each SYNC."""
     return sum(len(node.expected_tpdo_cob_ids) for node in nodes)
+
+
+class NodeChecks:
+    """Every node checked after every cycle, each one's fault raised once: a fault bit in a
+    TPDO, an EMCY (of a drive or a sensor), a frame its protocol does not allow, a lost
+    heartbeat abort the run in the cycle they arrive in; the cycles of a teardown then go on
+    without raising that node's fault again."""
+
+    def __init__(self, nodes: Sequence[SyncNode]) -> None:
+        self._unreported = tuple(nodes)
+
+    def __call__(self) -> None:
+        """Check every node not yet reported; raise the first fault found."""
+        for node in self._unreported:
+            try:
+                node.check()
+            except Exception:
+                self._unreported = tuple(n for n in self._unreported if n is not node)
+                raise
 
 
 @dataclass(frozen=True)
@@ -105,7 +128,9 @@ class LockstepClock:
         self.expected_tpdos = expected_tpdos(nodes)
         self.count = 0
         self._started: float | None = None
+        self._check = NodeChecks(nodes)
         network.now_s = lambda: self.time_s
+        network.one_tpdo_per_sync = True
 
     @property
     def time_s(self) -> float:
@@ -113,11 +138,11 @@ class LockstepClock:
         return self.count * self.period_s
 
     def cycle(self) -> None:
-        """One cycle: SYNC, every expected TPDO, heartbeat check.
+        """One cycle: SYNC, every expected TPDO, every node's check (NodeChecks).
 
-        Nodes whose TPDOs did not come are named in the BusTimeout and no longer waited for,
-        so the cycles of a teardown still run the plant and bring the other drives to rest
-        instead of timing out once per drive.
+        Nodes whose TPDOs did not come are named in the BusTimeout, counted as lost and no
+        longer waited for, so the cycles of a teardown still run the plant and bring the
+        other drives to rest instead of timing out once per drive.
         """
         if self._started is None:
             self._started = time.perf_counter()
@@ -131,10 +156,13 @@ class LockstepClock:
             silent = [node for node in self.nodes if not node.fresh]
             self.nodes = tuple(node for node in self.nodes if node.fresh)
             self.expected_tpdos = expected_tpdos(self.nodes)
+            self.network.lost_nodes.update(node.node_id for node in silent)
+            for node in silent:  # a frame it sent and the driver refused says more
+                node.check()
             names = ", ".join(str(node.node_id) for node in silent)
             raise BusTimeout(f"the TPDOs of node {names} after SYNC {self.count}",
                              LOCKSTEP_TIMEOUT_S) from None
-        self.network.check_heartbeats()
+        self._check()
 
     def close(self) -> None:
         """Nothing to release: lock-step changes no process state."""
@@ -161,6 +189,7 @@ class RealtimeClock:
         self.period_s = period_s
         self.expected_tpdos = expected_tpdos(nodes)
         self.spin_s = spin_s
+        self._check = NodeChecks(nodes)
         self.count = 0
         self.overruns = 0
         self.late_frames = 0
@@ -187,7 +216,8 @@ class RealtimeClock:
         return now
 
     def cycle(self) -> None:
-        """One cycle: SYNC at its deadline, then the TPDOs until the next deadline."""
+        """One cycle: SYNC at its deadline, the TPDOs until the next deadline, every node's
+        check (NodeChecks)."""
         if self._started is None:
             self._previous_priority = raise_priority()
             if self._previous_priority is not None:
@@ -208,7 +238,7 @@ class RealtimeClock:
                                     max(0.0, self._deadline - time.perf_counter()))
         except BusTimeout:
             self.late_frames += self.expected_tpdos - self.network.fresh_count
-        self.network.check_heartbeats()
+        self._check()
 
     def close(self) -> None:
         """Give the process its scheduling back (the run's cycles are over)."""

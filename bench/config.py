@@ -13,16 +13,16 @@ import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Self, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from bench.busspec import DEFAULT_BITRATE
 from bench.literal import parse_literal
 from bench.tomlwrite import dumps
 from protocols.emcy import GENERIC_ERROR
 from protocols.errors import BadInputError
-from sim.faults import FaultKind
+from sim.faults import FaultInjection, FaultKind
 
 Model = TypeVar("Model", bound=BaseModel)
 
@@ -61,14 +61,31 @@ class BenchSection(StrictModel):
 
 
 class FaultConfig(StrictModel):
-    """One fault the simulated bench injects (sim.faults), for tests of the abort paths."""
+    """One fault the simulated bench injects (sim.faults.FaultInjection has what each field
+    means), for tests of the abort paths and the fault campaign."""
 
     kind: FaultKind
-    node_id: int = Field(ge=1, le=127)
+    node_id: int | None = Field(None, ge=1, le=127)
+    """The node of a node fault; none for a bench fault (signal, plant)."""
     at_s: float = Field(0.0, ge=0.0)
     """Time (s) of the devices' time base at which the fault starts."""
     emcy_code: int = Field(GENERIC_ERROR, ge=0, le=0xFFFF)
-    """EMCY code of a drive_fault."""
+    """EMCY code of a drive_fault (0: the drive faults without EMCY)."""
+    rate: float = Field(1.0, gt=0.0, le=1.0)
+    seed: int = Field(0, ge=0)
+    signal: str = "SIGINT"
+    count: int = Field(1, ge=1, le=1000)
+    cob_id: int | None = Field(None, ge=0, le=0x7FF)
+    plant_fault: str = ""
+
+    @model_validator(mode="after")
+    def _a_fault_the_simulation_knows(self) -> Self:
+        self.injection()  # ValueError names what does not fit
+        return self
+
+    def injection(self) -> FaultInjection:
+        """The fault as the simulated bench takes it."""
+        return FaultInjection(**self.model_dump())
 
 
 class SimSection(StrictModel):
@@ -224,7 +241,7 @@ def _check_faults_name_nodes(config: RunConfig) -> None:
     """Every injected fault names a node of the bench."""
     ids = {node.node_id: name for name, node in config.nodes.items()}
     for i, fault in enumerate(config.sim.faults):
-        if fault.node_id not in ids:
+        if fault.node_id is not None and fault.node_id not in ids:
             known = ", ".join(f"{nid} ({name})" for nid, name in sorted(ids.items()))
             raise ConfigError(f"'sim.faults[{i}].node_id' = {fault.node_id}: no node of the "
                               f"bench has this node-ID (nodes: {known})")

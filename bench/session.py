@@ -234,7 +234,9 @@ class _Run:
             bus_spec = self.simulation.channel
         assert bus_spec is not None
         network = MasterNetwork(self._open_bus(bus_spec), on_frame=self.trace.on_frame,
-                                idle=None if self.sim is None else self.sim.poll)
+                                idle=None if self.sim is None else self.sim.poll,
+                                name=self.record.bus,
+                                idle_settles=self.sim is not None and not realtime)
         nodes = build_nodes(network, config, type(self.procedure).drive_feedback)
         self.record.bus_load = nodes.check_bus_load(bench.cycle_period_s, bench.bitrate, stderr)
         clock_type = RealtimeClock if realtime else LockstepClock

@@ -12,12 +12,20 @@ from dataclasses import dataclass
 
 from canopen.objectdictionary import ObjectDictionary
 
-from drivers.errors import BusTimeout, DeviceFaultError, NodeMissingError, SdoAbortError
+from drivers.errors import (
+    BusTimeout,
+    CanopenError,
+    DeviceFaultError,
+    FrameError,
+    NodeMissingError,
+    SdoAbortError,
+    frame_text,
+)
 from drivers.network import MasterNetwork
 from drivers.pdo_config import PdoKind, configure_pdo, disable_pdo, layout_for
 from drivers.sdo_client import SdoClient
-from protocols.cobid import check_node_id
-from protocols.emcy import Emcy, error_name
+from protocols.cobid import EMCY_BASE, check_node_id, sdo_tx_cob_id
+from protocols.emcy import Emcy, encode_emcy, error_name
 from protocols.nmt import NmtCommand
 from protocols.objects import (
     COMMUNICATION_CYCLE_PERIOD,
@@ -66,8 +74,11 @@ def interpolation_time_period(period_s: float) -> tuple[int, int]:
 class CanopenNode:
     """One CANopen slave seen from the master: SDO client, NMT, heartbeat and EMCY faults.
 
-    EMCY frames are recorded in `fault_history`; the first unresolved one is kept in `fault`
-    and raised by `check()` (which every command of a driver calls) until `clear_fault()`.
+    Faults are recorded in `fault_history`, the first unresolved one kept in `fault` and
+    raised by `check()` (which every command of a driver and every cycle of the clock calls)
+    until `clear_fault()`: EMCY frames, and frames the node's protocol does not allow on its
+    COB-IDs (`record_fault` with a FrameError: a short PDO, an SDO answer nobody asked for; the
+    network's: a reset or NMT state change of the started node, a heartbeat that is none).
     """
 
     def __init__(self, network: MasterNetwork, node_id: int, od: ObjectDictionary,
@@ -77,9 +88,11 @@ class CanopenNode:
         self.od = od
         self.config = config or NodeConfig()
         self.sdo = SdoClient(network, node_id, od, self.config.sdo_timeout_s)
-        self.fault: DeviceFaultError | None = None
-        self.fault_history: list[DeviceFaultError] = []
+        self.fault: CanopenError | None = None
+        self.fault_history: list[CanopenError] = []
         network.subscribe_emcy(node_id, self._on_emcy)
+        network.report_faults(node_id, self.record_fault)
+        self.sdo.on_unexpected = self._unexpected_sdo_response
 
     @property
     def produces_heartbeat(self) -> bool:
@@ -95,6 +108,32 @@ class CanopenNode:
     def clear_fault(self) -> None:
         """Forget the pending fault (after the device has been reset)."""
         self.fault = None
+
+    def record_fault(self, fault: CanopenError) -> None:
+        """Keep `fault` in the history and, unless one is pending, as the one `check()`
+        raises."""
+        self.fault_history.append(fault)
+        if self.fault is None:
+            self.fault = fault
+
+    def frame_fits(self, layout: PdoLayout, what: str, data: bytes | bytearray,
+                   stamp: int) -> bool:
+        """True for a frame the TPDO `layout` may carry; one shorter than its mapping, or in
+        lock-step a second one in the SYNC cycle (`stamp`: the cycle of the last one), is
+        recorded as the node's fault (FrameError) and to be dropped."""
+        if len(data) < layout.size:
+            problem = f"is {len(data)} bytes, its mapping {layout.size}"
+        elif stamp == self.network.sync_count and self.network.one_tpdo_per_sync:
+            problem = (f"is the second in SYNC cycle {stamp} (another sender on the "
+                       "node's COB-ID?)")
+        else:
+            return True
+        self.record_fault(FrameError(self.node_id, what, layout.can_id, data, problem))
+        return False
+
+    def _unexpected_sdo_response(self, data: bytes) -> None:
+        self.record_fault(FrameError(self.node_id, "SDO response", sdo_tx_cob_id(self.node_id),
+                                     data, "that no request asked for"))
 
     def wait_ready(self) -> None:
         """Return once the node is up: boot-up or heartbeat seen, or an SDO read of 0x1000
@@ -116,7 +155,8 @@ class CanopenNode:
             network.wait_until(lambda: node_id in network.nmt_states, max(remaining, 0.0),
                                f"boot-up of node {node_id}")
         except BusTimeout:
-            raise NodeMissingError(node_id, time.monotonic() - started) from None
+            raise NodeMissingError(node_id, max(time.monotonic() - started,
+                                                self.config.boot_timeout_s)) from None
 
     def configure_communication(self) -> None:
         """Enter pre-operational; write cycle period and heartbeat settings the OD offers."""
@@ -151,13 +191,14 @@ class CanopenNode:
     def start(self) -> None:
         """NMT start (PDOs flow from the next SYNC); watch the heartbeat if one is produced."""
         self.network.nmt(NmtCommand.START, self.node_id)
+        self.network.mark_started(self.node_id)
         if self.produces_heartbeat:
             self.network.watch_heartbeat(self.node_id, self.config.heartbeat_timeout_s)
 
     def _on_emcy(self, emcy: Emcy, _timestamp_s: float) -> None:
         if emcy.error_code == 0:  # "error reset or no error": the device cleared its errors
             return
-        fault = DeviceFaultError(self.node_id, emcy.error_code, error_name(emcy.error_code))
-        self.fault_history.append(fault)
-        if self.fault is None:
-            self.fault = fault
+        frame = frame_text(EMCY_BASE + self.node_id,
+                           encode_emcy(emcy.error_code, emcy.error_register, emcy.vendor))
+        self.record_fault(DeviceFaultError(self.node_id, emcy.error_code,
+                                           error_name(emcy.error_code), frame))

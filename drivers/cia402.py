@@ -218,8 +218,8 @@ class Cia402Drive(CanopenNode):
     def _record_device_fault(self) -> None:
         """Fault bit without EMCY: name the fault from 0x603F."""
         code = int(self.sdo.read(ERROR_CODE))
-        self.fault = DeviceFaultError(self.node_id, code, error_name(code))
-        self.fault_history.append(self.fault)
+        name = error_name(code) if code else "statusword fault bit, no error code in 0x603F"
+        self.record_fault(DeviceFaultError(self.node_id, code, name))
 
     def enable(self) -> None:
         """Shutdown, switch on, enable operation, holding the present position."""
@@ -363,17 +363,26 @@ class Cia402Drive(CanopenNode):
         return all(stamp == sync_count for stamp in self._stamps)
 
     def _on_tpdo1(self, data: bytes | bytearray, _timestamp_s: float) -> None:
+        if not self.accept_tpdo(0, data):
+            return
         self._statusword, position = self._unpack_tpdo1(data)
         self._position_rad = self.units.increments_to_rad(position)
         self._stamps[0] = self.network.mark_fresh(self._stamps[0])
 
     def _on_tpdo2(self, data: bytes | bytearray, _timestamp_s: float) -> None:
+        if not self.accept_tpdo(1, data):
+            return
         values = self._unpack_tpdo2(data)
         if self._velocity_in_tpdo2:
             self._velocity_rad_s = self.velocity.to_rad_s(values[0])
         if len(values) > self._velocity_in_tpdo2:
             self._torque_nm = self.units.permille_to_nm(values[-1])
         self._stamps[1] = self.network.mark_fresh(self._stamps[1])
+
+    def accept_tpdo(self, k: int, data: bytes | bytearray) -> bool:
+        """True for a frame TPDO k+1 may carry; a short one, or in lock-step a second one in
+        the SYNC cycle, is recorded as the node's fault (FrameError) and dropped."""
+        return self.frame_fits(self.tpdos[k], f"TPDO{k + 1}", data, self._stamps[k])
 
     # --- profile position and homing --------------------------------------------------------
     def start_move(self, position_rad: float, velocity_rad_s: float | None = None,

@@ -74,13 +74,50 @@ class HeartbeatLostError(CanopenError):
 
 
 class DeviceFaultError(CanopenError):
-    """A device reported a fault (EMCY or CiA 402 fault state)."""
+    """A device reported a fault (EMCY or CiA 402 fault state); `frame` is the EMCY frame
+    (COB-ID and data, as text) when one said so."""
 
-    def __init__(self, node_id: int, error_code: int, name: str) -> None:
+    def __init__(self, node_id: int, error_code: int, name: str, frame: str | None = None
+                 ) -> None:
         self.node_id = node_id
         self.error_code = error_code
         self.name = name
-        super().__init__(f"node {node_id}: device fault 0x{error_code:04X} ({name})")
+        by = "" if frame is None else f", EMCY {frame}"
+        super().__init__(f"node {node_id}: device fault 0x{error_code:04X} ({name}){by}")
+
+
+def frame_text(cob_id: int, data: bytes | bytearray) -> str:
+    """A frame as the messages name it: `0x181 [00 12 34]`."""
+    return f"0x{cob_id:03X} [{bytes(data).hex(' ')}]"
+
+
+class FrameError(CanopenError):
+    """A frame on one of a node's COB-IDs that its protocol does not allow: shorter than its
+    PDO mapping, a second TPDO in one lock-step SYNC cycle (another sender on the COB-ID), a
+    heartbeat that is none, an SDO response nobody asked for."""
+
+    def __init__(self, node_id: int, what: str, cob_id: int, data: bytes | bytearray,
+                 problem: str) -> None:
+        self.node_id = node_id
+        super().__init__(f"node {node_id}: {what} frame {frame_text(cob_id, data)} {problem}")
+
+
+class NodeStateError(CanopenError):
+    """A started node reset itself (boot-up) or left OPERATIONAL, as its boot-up or heartbeat
+    frame says."""
+
+    def __init__(self, node_id: int, what: str) -> None:
+        self.node_id = node_id
+        super().__init__(f"node {node_id}: {what}")
+
+
+class BusError(CanopenError):
+    """The bus itself failed: the interface or the python-can-remote server went away."""
+
+    def __init__(self, bus: str, error: BaseException) -> None:
+        self.bus = bus
+        detail = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        super().__init__(f"bus {bus}: {type(error).__name__} {detail}".rstrip())
 
 
 class HomingError(CanopenError):

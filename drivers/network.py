@@ -15,7 +15,14 @@ from functools import partial
 
 import can
 
-from drivers.errors import BusTimeout, HeartbeatLostError
+from drivers.errors import (
+    BusError,
+    BusTimeout,
+    CanopenError,
+    FrameError,
+    HeartbeatLostError,
+    NodeStateError,
+)
 from protocols.cobid import EMCY_BASE, HEARTBEAT_BASE, MAX_NODE_ID, NMT, SYNC
 from protocols.emcy import Emcy, decode_emcy
 from protocols.nmt import NmtCommand, NmtState, decode_heartbeat, encode_heartbeat, encode_nmt
@@ -26,6 +33,8 @@ FrameTap = Callable[[can.Message, bool], None]
 """Called with every frame sent (is_tx True) and received (False), e.g. for the raw trace."""
 EmcyHandler = Callable[[Emcy, float], None]
 """Called with a decoded emergency message and its timestamp (s)."""
+FaultSink = Callable[[CanopenError], None]
+"""Takes a fault the network noticed about a node (its driver raises it at its next check)."""
 
 EMCY_SIZE = 8
 IDLE_SLICE_S = 1e-3
@@ -36,16 +45,34 @@ class MasterNetwork:
     """Frame pump, SYNC producer, NMT master and heartbeat consumer on one python-can bus.
 
     `now_s` is the time base of heartbeat monitoring: simulated seconds in lock-step (the clock
-    sets it), wall seconds (time.monotonic) otherwise.
+    sets it), wall seconds (time.monotonic) otherwise. `name` names the bus in a BusError
+    (an exception of the interface while sending or receiving). With `idle_settles`, `idle`
+    pumps everyone else on the bus in lock-step (an in-process simulation): once it has
+    nothing to do and nothing is queued, nothing can arrive until the master sends, so a wait
+    ends at once instead of at its timeout.
+
+    A node's driver hands the network a fault sink (`report_faults`): boot-up or a heartbeat
+    state other than OPERATIONAL from a started node, or a frame on its heartbeat COB-ID that
+    is no heartbeat, goes there.
     """
 
     def __init__(self, bus: can.BusABC, *, on_frame: FrameTap | None = None,
                  idle: Callable[[], int] | None = None,
-                 now_s: Callable[[], float] = time.monotonic) -> None:
+                 now_s: Callable[[], float] = time.monotonic, name: str = "",
+                 idle_settles: bool = False) -> None:
         self.bus = bus
+        self.name = name or str(getattr(bus, "channel_info", "the bus"))
         self.on_frame = on_frame
         self.idle = idle
+        self.idle_settles = idle_settles and idle is not None
         self.now_s = now_s
+        self.one_tpdo_per_sync = False
+        """True in lock-step: a node sends each TPDO once per SYNC, so a second one in a cycle
+        is another sender on its COB-ID (drivers report it as a FrameError)."""
+        self.lost_nodes: set[int] = set()
+        """Nodes found silent or without heartbeat: a teardown does not wait for them."""
+        self._started: set[int] = set()
+        self._fault_sinks: dict[int, FaultSink] = {}
         self.sync_count = 0
         """SYNC frames sent so far: the cycle number of the fresh stamps."""
         self.fresh_count = 0
@@ -78,13 +105,25 @@ class MasterNetwork:
             msg.arbitration_id = cob_id
             msg.dlc = len(data)
             msg.data = data  # type: ignore[assignment]  # python-can annotates bytearray; any bytes-like works (see above)
-            self.bus.send(msg)
+            self._transmit(msg)
             return
         msg = can.Message(timestamp=time.time(), arbitration_id=cob_id, is_extended_id=False,
                           dlc=len(data), check=False)
         msg.data = data  # type: ignore[assignment]  # as above: bytes, not copied to a bytearray
-        self.bus.send(msg)
+        self._transmit(msg)
         tap(msg, True)
+
+    def _transmit(self, msg: can.Message) -> None:
+        try:
+            self.bus.send(msg)
+        except Exception as error:  # each interface raises its own kinds; all end the run
+            raise BusError(self.name, error) from error
+
+    def _receive(self, timeout_s: float) -> can.Message | None:
+        try:
+            return self.bus.recv(timeout_s)
+        except Exception as error:  # as in _transmit: the interface's own exceptions
+            raise BusError(self.name, error) from error
 
     def subscribe(self, cob_id: int, handler: FrameHandler) -> None:
         """Route frames with `cob_id` to `handler` (one per COB-ID: replaces any previous one)."""
@@ -122,7 +161,7 @@ class MasterNetwork:
         """
         if predicate():
             return True
-        recv, idle, tap, handlers = self.bus.recv, self.idle, self.on_frame, self._handlers
+        recv, idle, tap, handlers = self._receive, self.idle, self.on_frame, self._handlers
         deadline = time.monotonic() + timeout_s
         if idle is not None:
             idle()
@@ -131,6 +170,8 @@ class MasterNetwork:
             if msg is None:
                 if idle is not None and idle():
                     continue
+                if self.idle_settles:
+                    return False
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
                     return False
@@ -180,15 +221,35 @@ class MasterNetwork:
         """Produce the master's own heartbeat (for nodes that consume it via 0x1016)."""
         self.send(HEARTBEAT_BASE + node_id, encode_heartbeat(state))
 
+    def report_faults(self, node_id: int, sink: FaultSink) -> None:
+        """Send the faults the network notices about `node_id` to `sink`."""
+        self._fault_sinks[node_id] = sink
+
+    def mark_started(self, node_id: int) -> None:
+        """The node was told to start: from now on its boot-up (a reset) or a heartbeat
+        state other than OPERATIONAL is a fault."""
+        self._started.add(node_id)
+
+    def _node_fault(self, node_id: int, error: CanopenError) -> None:
+        sink = self._fault_sinks.get(node_id)
+        if sink is not None:
+            sink(error)
+
     def _on_heartbeat(self, node_id: int, data: bytes | bytearray, _timestamp_s: float) -> None:
         try:
             state = decode_heartbeat(data)
-        except ValueError:  # not a heartbeat (wrong length or state): not a sign of life
+        except ValueError as error:  # not a heartbeat (wrong length or state): no sign of life
+            self._node_fault(node_id, FrameError(node_id, "heartbeat", HEARTBEAT_BASE + node_id,
+                                                 data, f"is no heartbeat ({error})"))
             return
         self.nmt_states[node_id] = state
         self.last_heartbeat_s[node_id] = self.now_s()
         if state == NmtState.BOOTUP:
             self.bootups[node_id] = self.bootups.get(node_id, 0) + 1
+        if node_id in self._started and state != NmtState.OPERATIONAL:
+            self._node_fault(node_id, NodeStateError(
+                node_id, "reset itself during the run (boot-up seen)" if state == NmtState.BOOTUP
+                else f"left OPERATIONAL during the run (its heartbeat says {state.name})"))
 
     def watch_heartbeat(self, node_id: int, timeout_s: float) -> None:
         """Monitor a node: `check_heartbeats` raises when it is silent longer than timeout_s."""
@@ -207,6 +268,7 @@ class MasterNetwork:
         last_s = self.last_heartbeat_s.get(node_id)
         seen_s = since_s if last_s is None else max(since_s, last_s)
         if self.now_s() - seen_s > timeout_s:
+            self.lost_nodes.add(node_id)
             raise HeartbeatLostError(node_id, last_s, timeout_s)
 
     def check_heartbeats(self) -> None:

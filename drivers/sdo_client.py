@@ -7,6 +7,8 @@ with the same abort code before it reaches the bus.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from canopen.objectdictionary import ObjectDictionary, ODVariable
 
 from drivers.errors import BusTimeout, SdoAbortError
@@ -47,6 +49,11 @@ class SdoClient:
         self.timeout_s = timeout_s
         self._request_cob_id = sdo_rx_cob_id(node_id)
         self._response: bytes | None = None
+        self._waiting = False
+        self._late_answer_expected = False
+        self.on_unexpected: Callable[[bytes], None] | None = None
+        """Called with an SDO response nobody asked for (one answer after a timeout is
+        taken as late, not as unexpected)."""
         network.subscribe(sdo_tx_cob_id(node_id), self._on_response)
 
     # --- typed access through the object dictionary -----------------------------------------
@@ -146,14 +153,18 @@ class SdoClient:
                   expected: tuple[SdoKind, ...]) -> SdoFrame:
         """Send one request and return the response of an expected kind."""
         self._response = None
-        self.network.send(self._request_cob_id, request)
+        self._waiting = True
         try:
+            self.network.send(self._request_cob_id, request)
             self.network.wait_until(self._answered, self.timeout_s,
                                     f"node {self.node_id} to answer SDO at 0x{index:04X}:{sub:02X} "
                                     f"(abort 0x{SdoAbortCode.TIMEOUT:08X} sent)")
         except BusTimeout:
+            self._late_answer_expected = True
             self._send_abort(index, sub, SdoAbortCode.TIMEOUT)
             raise
+        finally:
+            self._waiting = False
         response = self._response
         if response is None:  # wait_until returns only once _answered() holds
             raise self._abort(index, sub, SdoAbortCode.GENERAL_ERROR, "no response")
@@ -190,4 +201,9 @@ class SdoClient:
         return self._response is not None
 
     def _on_response(self, data: bytes | bytearray, _timestamp_s: float) -> None:
-        self._response = bytes(data)
+        if self._waiting:
+            self._response = bytes(data)
+        elif self._late_answer_expected:
+            self._late_answer_expected = False
+        elif self.on_unexpected is not None:
+            self.on_unexpected(bytes(data))

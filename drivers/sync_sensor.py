@@ -59,5 +59,7 @@ class SyncSensor(CanopenNode):
         return self._stamp == self.network.sync_count
 
     def _on_tpdo(self, data: bytes | bytearray, _timestamp_s: float) -> None:
+        if not self.frame_fits(self.tpdo, "TPDO1", data, self._stamp):
+            return
         (self._raw_value,) = self._unpack(data)
         self._stamp = self.network.mark_fresh(self._stamp)

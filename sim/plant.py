@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 from protocols.emcy import GENERIC_ERROR
 from protocols.errors import RunAbortedError
@@ -65,4 +65,16 @@ class Plant(Protocol):
 
     def truth(self) -> dict[str, object]:
         """Analytic truth for the results, read by the runtime only."""
+        ...
+
+
+@runtime_checkable
+class FaultablePlant(Plant, Protocol):
+    """A plant with faults of its own to inject (sim.faults FaultKind.PLANT)."""
+
+    plant_faults: tuple[str, ...]
+    """The faults `inject_fault` knows, e.g. "break_spring:1"."""
+
+    def inject_fault(self, name: str) -> None:
+        """Make fault `name` happen now; its PlantLimitError comes with the next step."""
         ...

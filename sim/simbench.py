@@ -16,6 +16,7 @@ serialises it at once), bound methods are cached, and the SYNC path allocates no
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -23,8 +24,9 @@ from collections.abc import Callable, Iterable, Sequence
 import can
 
 from protocols import cobid, nmt
-from sim.faults import FaultInjection, FaultKind
-from sim.plant import Plant, PlantLimitError
+from protocols.nmt import NmtCommand
+from sim.faults import LINK_FAULTS, FaultInjection, FaultKind, FaultyLink, garbage_frames
+from sim.plant import FaultablePlant, Plant, PlantLimitError
 from sim.virtual_device import VirtualDevice, VirtualDrive
 
 Route = tuple[Callable[[bytes], None], Callable[[int], None]]
@@ -71,6 +73,8 @@ class SimBench:
         self._periods = tuple(d.cycle_period_ns for d in self.devices)
         self._substeps = range(substeps)
         self._faults: list[FaultInjection] = []
+        self._links: list[FaultyLink] = []
+        self._signals: list[int] = []  # signals still to deliver, one per frame handled
         for fault in faults:
             self.inject(fault)
         self._routes: dict[int, tuple[Route, ...]] = {}
@@ -117,8 +121,16 @@ class SimBench:
                 routes.setdefault(cob_id, []).append((handler, node.pdos.transmit_events))
         self._routes = {cob_id: tuple(entries) for cob_id, entries in routes.items()}
 
+    def _send_error_frame(self) -> None:
+        self.bus.send(can.Message(is_error_frame=True, is_extended_id=False))
+
     def handle(self, msg: can.Message) -> None:
-        """Dispatch one received frame."""
+        """Dispatch one received frame (then deliver a pending injected signal)."""
+        self._dispatch(msg)
+        if self._signals:
+            os.kill(os.getpid(), self._signals.pop(0))
+
+    def _dispatch(self, msg: can.Message) -> None:
         if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
             return
         cob_id = msg.arbitration_id
@@ -152,6 +164,8 @@ class SimBench:
 
     def _sync(self) -> None:
         """One communication cycle (see the module docstring)."""
+        for link in self._links:
+            link.release()
         for apply in self._apply_rpdos:
             apply()
         period_ns = self._cycle_period_ns()
@@ -193,19 +207,47 @@ class SimBench:
             node.tick(now_ns)
 
     def _inject(self, fault: FaultInjection) -> None:
-        device = self._by_node[fault.node_id]
-        if fault.kind is FaultKind.SILENT:
-            device.node.silent = True
+        kind = fault.kind
+        log.warning("fault injected at %.4f s: %s", self.time_s, fault)
+        if kind is FaultKind.SIGNAL:
+            self._signals = [fault.signum] * (fault.count - 1)
+            os.kill(os.getpid(), fault.signum)
+            return
+        if kind is FaultKind.PLANT:
+            assert isinstance(self.plant, FaultablePlant)
+            self.plant.inject_fault(fault.plant_fault)
+            return
+        assert fault.node_id is not None
+        node = self._by_node[fault.node_id].node
+        if kind is FaultKind.SILENT:
+            node.silent = True
             self._rebuild_routes()
-        elif fault.kind is FaultKind.HEARTBEAT_STOP:
-            device.node.heartbeat_enabled = False
+        elif kind is FaultKind.HEARTBEAT_STOP:
+            node.heartbeat_enabled = False
+        elif kind is FaultKind.DRIVE_FAULT:
+            self._by_node[fault.node_id].raise_fault(fault.emcy_code)
+        elif kind is FaultKind.RESET:
+            node.nmt(NmtCommand.RESET_NODE)
+        elif kind is FaultKind.SDO_MUTE:
+            node.sdo_mute = True
+        elif kind is FaultKind.GARBAGE:
+            for cob_id, data in garbage_frames(fault):
+                self._send(cob_id, data)
         else:
-            device.raise_fault(fault.emcy_code)
+            link = FaultyLink(fault, self._send, self._send_error_frame)
+            self._links.append(link)
+            node.attach(link, self._rebuild_routes)
 
     def inject(self, fault: FaultInjection) -> None:
         """Schedule a fault; one whose time has passed starts at the next tick."""
-        if fault.node_id not in self._by_node:
+        if fault.kind is FaultKind.PLANT:
+            faults = getattr(self.plant, "plant_faults", ())
+            if fault.plant_fault not in faults:
+                raise ValueError(f"plant fault {fault.plant_fault!r}: this plant has "
+                                 f"{', '.join(faults) or 'none'}")
+        elif fault.node_id is not None and fault.node_id not in self._by_node:
             raise ValueError(f"fault injected on node {fault.node_id}, which is not on the bench")
+        assert fault.kind not in LINK_FAULTS or fault.node_id is not None
         self._faults = sorted([*self._faults, fault], key=lambda f: f.at_ns)
 
     def _realtime_tick(self) -> None:

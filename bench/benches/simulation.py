@@ -8,9 +8,8 @@ from collections.abc import Mapping
 import can
 import numpy as np
 
-from bench.config import RunConfig
+from bench.config import ConfigError, RunConfig
 from bench.node_kinds import NODE_KINDS, SimulatedHardware
-from sim.faults import FaultInjection
 from sim.plant import Plant
 from sim.simbench import SimBench
 
@@ -36,7 +35,10 @@ def simulated_bench(bus: can.BusABC, config: RunConfig, plant: Plant, *, bench: 
     hardware = SimulatedHardware(bench, plant, default_sensors, power_on_positions_rad or {})
     devices = [NODE_KINDS[node.kind].device(name, node, hardware)
                for name, node in config.nodes.items()]
-    faults = [FaultInjection(f.kind, f.node_id, f.at_s, f.emcy_code) for f in config.sim.faults]
-    return SimBench(bus, devices, plant, substeps=config.bench.substeps,
-                    default_cycle_period_s=config.bench.cycle_period_s, realtime=realtime,
-                    faults=faults)
+    faults = [fault.injection() for fault in config.sim.faults]
+    try:
+        return SimBench(bus, devices, plant, substeps=config.bench.substeps,
+                        default_cycle_period_s=config.bench.cycle_period_s, realtime=realtime,
+                        faults=faults)
+    except ValueError as error:  # a plant fault this plant does not have
+        raise ConfigError(f"'sim.faults': {error}") from None

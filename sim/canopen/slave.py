@@ -33,7 +33,7 @@ class SlaveNode:
     Devices hook their behaviour in through `store.on_write` (react to writes at once) and
     `application_reset` (called on NMT reset node, after the dictionary is restored).
     Fault injection: `silent` drops every frame in and out; `heartbeat_enabled` False stops
-    only the heartbeat.
+    only the heartbeat; `sdo_mute` leaves SDO requests unanswered.
     """
 
     def __init__(self, node_id: int, od: canopen.ObjectDictionary) -> None:
@@ -43,6 +43,7 @@ class SlaveNode:
         self.time_ns = 0
         self.silent = False
         self.heartbeat_enabled = True
+        self.sdo_mute = False
         self.application_reset: Callable[[], None] = lambda: None
         self._transmit: Send = _discard
         self._routes_changed: Callable[[], None] = lambda: None
@@ -79,7 +80,7 @@ class SlaveNode:
         return routes
 
     def _sdo_request(self, data: bytes) -> None:
-        if self.state in (NmtState.PRE_OPERATIONAL, NmtState.OPERATIONAL):
+        if self.state in (NmtState.PRE_OPERATIONAL, NmtState.OPERATIONAL) and not self.sdo_mute:
             self.sdo.handle(data)
 
     def boot(self) -> None:

@@ -52,6 +52,9 @@ class Node:
     def fresh(self) -> bool:
         return all(stamp == self.network.sync_count for stamp in self.stamps.values())
 
+    def check(self) -> None:
+        """A responder never faults."""
+
 
 def clocked(clock_type: type, master: can.BusABC, responder: Responder, period_s: float
             ) -> LockstepClock | RealtimeClock:

@@ -68,9 +68,11 @@ def test_set_overrides_are_toml_literals() -> None:
     (["nodes.motor1.kind=stepper"], "'nodes.motor1.kind' = 'stepper': unknown node kind"),
     (["procedure.cycles=many"], "'procedure.cycles' = 'many': input should be a valid integer"),
     (["nodes.motor2.node_id=2"], "missing key 'nodes.motor2.kind'"),
-    (["sim.faults=[{ kind = 'heartbeat_stop' }]"], "missing key 'sim.faults[0].node_id'"),
+    (["sim.faults=[{ kind = 'heartbeat_stop' }]"],
+     "fault heartbeat_stop needs a node_id (it is a node fault)"),
     (["sim.faults=[{ kind = 'gremlins', node_id = 1 }]"],
-     "'sim.faults[0].kind' = 'gremlins': input should be 'silent', 'heartbeat_stop' or"),
+     "'sim.faults[0].kind' = 'gremlins': input should be 'silent', 'heartbeat_stop', "
+     "'drive_fault',"),
     (["wat.x=1"], "unknown key 'wat'"),
 ])
 def test_bad_values_name_key_and_value(sets: list[str], message: str) -> None:

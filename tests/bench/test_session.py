@@ -1,6 +1,7 @@
 """`bench run` end to end on the in-process simulated bench: outcomes, run folder, aborts."""
 
 import json
+import re
 import tomllib
 from pathlib import Path
 
@@ -163,3 +164,54 @@ def test_bus_load_is_checked_before_the_first_sync(capsys: pytest.CaptureFixture
     assert_aborted(code, stderr, results, "bus load 304.0%")
     assert results["cycle_stats"] is None  # refused before a clock existed
 
+
+def commands_before_teardown(folder: Path, node_id: int, sync: int) -> int:
+    """RPDOs (set-points) the master sent to `node_id` after its `sync`-th SYNC and before
+    its first controlword write by SDO (the teardown's quick stop or disable)."""
+    syncs, commands = 0, 0
+    for frame in can.LogReader(folder / "trace.asc"):
+        if frame.arbitration_id == 0x080:
+            syncs += 1
+        elif syncs >= sync and frame.arbitration_id in (0x200 + node_id, 0x300 + node_id,
+                                                         0x400 + node_id):
+            commands += 1
+        elif syncs >= sync and 0x601 <= frame.arbitration_id <= 0x67F and \
+                bytes(frame.data[:4]) == b"\x2b\x40\x60\x00":
+            return commands
+    raise AssertionError("the master never wrote a controlword after the fault")
+
+
+def test_a_drive_fault_without_emcy_aborts_within_one_cycle(capsys: pytest.CaptureFixture[str],
+                                                            tmp_path: Path) -> None:
+    code, stderr, results = run(
+        capsys, tmp_path,
+        "--set", "sim.faults=[{ kind = 'drive_fault', node_id = 1, at_s = 0.1, emcy_code = 0 }]")
+    assert_aborted(code, stderr, results, "node 1: device fault")
+    assert commands_before_teardown(folder_of(results, tmp_path), 1, round(0.1 / 1e-3)) <= 1
+
+
+def test_a_sensor_emcy_aborts_the_run(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, stderr, results = run(
+        capsys, tmp_path, "--set", "nodes.shaft={kind='encoder', node_id=5, counts_per_rev=4096}",
+        "--set", "sim.faults=[{ kind = 'drive_fault', node_id = 5, at_s = 0.1, "
+                 "emcy_code = 0x7320 }]")
+    assert_aborted(code, stderr, results, "node 5: device fault 0x7320")
+    assert commands_before_teardown(folder_of(results, tmp_path), 1, round(0.1 / 1e-3)) <= 1
+
+
+TPDO_GARBAGE = (r"node 1: TPDO[12] frame 0x[12]81 \[[0-9a-f ]*\] (is \d bytes, its mapping \d"
+                r"|is the second in SYNC cycle \d+)")
+
+
+@pytest.mark.parametrize(("fault", "reason"), [
+    ("{ kind = 'garbage', node_id = 1, at_s = 0.1, count = 3, seed = 3 }", TPDO_GARBAGE),
+    ("{ kind = 'garbage', node_id = 1, at_s = 0.1, cob_id = 0x281, seed = 8 }", TPDO_GARBAGE),
+    ("{ kind = 'corrupt_frames', node_id = 1, at_s = 0.1 }",
+     r"node 1: (TPDO1|heartbeat) frame 0x(181|701) \[[0-9a-f ]*\] is "),
+], ids=["random-on-tpdo1", "random-on-tpdo2", "one-byte-short"])
+def test_garbage_on_the_masters_cob_ids_aborts_naming_node_and_frame(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, fault: str, reason: str) -> None:
+    code, stderr, results = run(capsys, tmp_path, "--set", f"sim.faults=[{fault}]")
+    assert_aborted(code, stderr, results, "node 1: ")
+    assert re.search(reason, results["reason"]), results["reason"]
+    assert commands_before_teardown(folder_of(results, tmp_path), 1, round(0.1 / 1e-3)) <= 1
