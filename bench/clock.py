@@ -140,7 +140,7 @@ class LockstepClock:
     def cycle(self) -> None:
         """One cycle: SYNC, every expected TPDO, every node's check (NodeChecks).
 
-        Nodes whose TPDOs did not come are named in the BusTimeout, counted as lost and no
+        Nodes whose TPDOs did not come are named in the BusTimeout, counted as silent and no
         longer waited for, so the cycles of a teardown still run the plant and bring the
         other drives to rest instead of timing out once per drive.
         """
@@ -156,7 +156,7 @@ class LockstepClock:
             silent = [node for node in self.nodes if not node.fresh]
             self.nodes = tuple(node for node in self.nodes if node.fresh)
             self.expected_tpdos = expected_tpdos(self.nodes)
-            self.network.lost_nodes.update(node.node_id for node in silent)
+            self.network.silent_nodes.update(node.node_id for node in silent)
             for node in silent:  # a frame it sent and the driver refused says more
                 node.check()
             names = ", ".join(str(node.node_id) for node in silent)

@@ -35,6 +35,7 @@ from drivers.drive_waits import Step, all_bits, wait_state, wait_status
 from drivers.errors import BusTimeout, DeviceFaultError, NotReceivedError
 from drivers.network import MasterNetwork
 from drivers.pdo_config import PdoKind
+from drivers.safe_stop import stop_drives
 from protocols.cia402 import (
     Controlword,
     Mode,
@@ -45,6 +46,7 @@ from protocols.cia402 import (
     state_from_statusword,
 )
 from protocols.emcy import error_name
+from protocols.nmt import NmtCommand
 from protocols.objects import (
     CONTROLWORD,
     ERROR_CODE,
@@ -132,6 +134,7 @@ class Cia402Drive(CanopenNode):
         self.expected_tpdo_cob_ids = tuple(layout.can_id for layout in self.tpdos)
         self.controlword = 0
         """The controlword last written (by SDO)."""
+        self._stopped_by_nmt = False
         self._stamps = [-1] * len(self.tpdos)
         self._unpack_tpdo1 = self.tpdos[0].unpack_integers
         network.subscribe(self.expected_tpdo_cob_ids[0], self._on_tpdo1)
@@ -256,21 +259,70 @@ class Cia402Drive(CanopenNode):
         """Leave the drive disabled whatever happened; logs problems, never raises.
 
         Zero set-points, quick stop if enabled (waiting up to `halt_timeout_s` for standstill,
-        cycling `step` if given), then disable voltage.
+        cycling `step` if given), then disable voltage (drivers.safe_stop.stop_drives, which
+        stops several drives together).
         """
+        stop_drives((self,), step)
+
+    @property
+    def halt_timeout_s(self) -> float:
+        """Longest wait for the drive to come to rest on its quick-stop ramp (s)."""
+        return self.config.halt_timeout_s
+
+    @property
+    def cycle_period_s(self) -> float:
+        """The communication cycle period the drive runs on (s)."""
+        return self.config.cycle_period_s
+
+    @property
+    def at_rest(self) -> bool:
+        """The last statusword shows the quick stop done (standstill, or the drive left
+        operation by itself)."""
+        return self._statusword is not None and quick_stop_done(self._statusword)
+
+    @property
+    def silent(self) -> bool:
+        """The node's TPDOs stopped coming: nothing sent to it would be answered."""
+        return self.node_id in self.network.silent_nodes
+
+    def begin_safe_stop(self) -> bool:
+        """Zero set-points and quick stop if enabled; True while the drive ramps down. Never
+        raises: a silent node stops by its own heartbeat consumer, one that does not take
+        the quick stop by SDO is stopped by NMT (its abort-connection reaction 0x6007)."""
         self.setpoints.stop()
+        self._stopped_by_nmt = False
+        if self.silent:
+            log.warning("node %d: silent; it stops by its own heartbeat consumer", self.node_id)
+            self._stop_by_nmt()
+            return False
         try:
             if self.read_statusword() & Statusword.OPERATION_ENABLED:
                 self._write_controlword(Controlword.QUICK_STOP)
-                wait_status(self, quick_stop_done, "standstill after quick stop",
-                            self.config.halt_timeout_s, step, self.config.cycle_period_s)
+                return True
         except Exception as exc:  # a safe stop goes on whatever failed
             log.warning("node %d: safe stop: quick stop failed: %s", self.node_id, exc)
+            self._stop_by_nmt()
+        return False
+
+    def finish_safe_stop(self) -> None:
+        """Disable voltage, unless the node is silent or was stopped by NMT; never raises."""
+        if self.silent or self._stopped_by_nmt:
+            return
         try:
             self._write_controlword(Controlword.DISABLE_VOLTAGE)
             self._wait_state((State.SWITCH_ON_DISABLED, State.FAULT))
-        except Exception as exc:
+        except Exception as exc:  # a safe stop goes on whatever failed
             log.error("node %d: safe stop: disable voltage failed: %s", self.node_id, exc)
+            self._stop_by_nmt()
+
+    def _stop_by_nmt(self) -> None:
+        """NMT stop: a drive that SDO cannot reach performs its abort-connection reaction."""
+        self._stopped_by_nmt = True
+        log.warning("node %d: NMT stop (the drive's abort-connection reaction)", self.node_id)
+        try:
+            self.network.nmt(NmtCommand.STOP, self.node_id)
+        except Exception as exc:  # the bus itself is gone: nothing more to send
+            log.error("node %d: NMT stop failed: %s", self.node_id, exc)
 
     def _go_to(self, target: State) -> None:
         """Walk the CiA 402 state machine to `target`, one acknowledged controlword at a time."""

@@ -11,6 +11,7 @@ from typing import Protocol, runtime_checkable
 
 from drivers.drive_limits import DriveLimits
 from drivers.drive_waits import Step
+from drivers.safe_stop import Stoppable
 from protocols.cia402 import Mode, State
 from protocols.pdo import PdoLayout
 
@@ -44,8 +45,9 @@ class Driver(Protocol):
 
 
 @runtime_checkable
-class Drive(Driver, Protocol):
-    """A CiA 402 drive in SI of its motor shaft (rad, rad/s, N m, s)."""
+class Drive(Driver, Stoppable, Protocol):
+    """A CiA 402 drive in SI of its motor shaft (rad, rad/s, N m, s); a teardown stops
+    several together (drivers.safe_stop.stop_drives)."""
 
     @property
     def state(self) -> State:

@@ -69,8 +69,9 @@ class MasterNetwork:
         self.one_tpdo_per_sync = False
         """True in lock-step: a node sends each TPDO once per SYNC, so a second one in a cycle
         is another sender on its COB-ID (drivers report it as a FrameError)."""
-        self.lost_nodes: set[int] = set()
-        """Nodes found silent or without heartbeat: a teardown does not wait for them."""
+        self.silent_nodes: set[int] = set()
+        """Nodes whose TPDOs stopped coming (the clock says so): a teardown sends them
+        nothing it would wait for."""
         self._started: set[int] = set()
         self._fault_sinks: dict[int, FaultSink] = {}
         self.sync_count = 0
@@ -268,7 +269,6 @@ class MasterNetwork:
         last_s = self.last_heartbeat_s.get(node_id)
         seen_s = since_s if last_s is None else max(since_s, last_s)
         if self.now_s() - seen_s > timeout_s:
-            self.lost_nodes.add(node_id)
             raise HeartbeatLostError(node_id, last_s, timeout_s)
 
     def check_heartbeats(self) -> None:

@@ -155,6 +155,38 @@ class SliderAxis:
         """Leave the drive disabled whatever happened (never raises)."""
         self.drive.safe_stop(step)
 
+    @property
+    def halt_timeout_s(self) -> float:
+        """The drive's longest wait to come to rest on its quick-stop ramp (s)."""
+        return self.drive.halt_timeout_s
+
+    @property
+    def cycle_period_s(self) -> float:
+        """The drive's communication cycle period (s)."""
+        return self.drive.cycle_period_s
+
+    @property
+    def silent(self) -> bool:
+        """The drive's TPDOs stopped coming."""
+        return self.drive.silent
+
+    @property
+    def at_rest(self) -> bool:
+        """The drive at rest after its quick stop."""
+        return self.drive.at_rest
+
+    def read_statusword(self) -> int:
+        """Read the drive's statusword by SDO."""
+        return self.drive.read_statusword()
+
+    def begin_safe_stop(self) -> bool:
+        """Quick-stop the drive; True while it ramps down (never raises)."""
+        return self.drive.begin_safe_stop()
+
+    def finish_safe_stop(self) -> None:
+        """Disable the drive (never raises)."""
+        self.drive.finish_safe_stop()
+
     def set_target_torque(self, torque_nm: float) -> None:
         """CST set-point of the motor (N m)."""
         self.drive.set_target_torque(torque_nm)

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict
 
 from drivers.drive_config import ALL_FEEDBACK, Feedback
 from drivers.interfaces import Drive, Driver
+from drivers.safe_stop import stop_drives
 from drivers.tracker import Tracker
 from procedures.reporting import ReportSection
 from protocols.errors import RunAbortedError
@@ -161,7 +162,7 @@ class Procedure:
         return ()
 
     def teardown(self, ctx: RunContext) -> None:
-        """Leave every drive safe whatever happened: each drive's safe_stop, cycling the clock
-        so a lock-step plant runs on while the drive ramps down (safe_stop never raises)."""
-        for drive in ctx.drives.values():
-            drive.safe_stop(step=ctx.cycle)
+        """Leave every drive safe whatever happened: all quick-stopped together, the clock
+        cycling so a lock-step plant runs on while they ramp down, then disabled
+        (drivers.safe_stop.stop_drives, which never raises)."""
+        stop_drives(ctx.drives.values(), ctx.cycle)

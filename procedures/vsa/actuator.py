@@ -22,6 +22,7 @@ from contextlib import contextmanager
 from drivers.encoder import Encoder
 from drivers.errors import SafetyLimitError
 from drivers.force_sensor import ForceSensor
+from drivers.safe_stop import stop_drives
 from models import vsa
 from procedures.base import NodeRole, RunContext, require_node
 from procedures.vsa.paths import Plan, link_plan, preset_plan
@@ -228,8 +229,7 @@ class VsaActuator:
     def disable(self) -> None:
         """Both drives safely stopped and disabled (before a long analysis: the loop runs
         on the master, so it must not be left holding without cycles)."""
-        for drive in self.drives:
-            drive.safe_stop(step=self.ctx.cycle)
+        stop_drives(self.drives, self.ctx.cycle)
 
     def wait(self, duration_s: float, phase: Phase = Phase.HOLD) -> None:
         """Hold the present references for `duration_s` (s)."""

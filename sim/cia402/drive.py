@@ -70,6 +70,9 @@ _POWERED = frozenset({State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE,
 _QUICK_STOP_TO_DISABLED = frozenset({0, 1, 2, 3, 4})  # 0x605A: others stay in QUICK STOP
 _QUICK_STOP_PROFILE_DECEL = frozenset({1, 5})  # 0x605A: brake with 0x6084 instead of 0x6085
 _QUICK_STOP_OPTION_DEFAULT = 2  # without 0x605A: brake with 0x6085, then SWITCH ON DISABLED
+STANDSTILL_RAD_S = 1.0
+"""Below this shaft speed (rad/s, under 10 rpm) a drive at the end of its quick-stop ramp
+counts as halted: target reached, or on to SWITCH ON DISABLED."""
 _LIMIT_MIN = (SOFTWARE_POSITION_LIMIT, 1)
 _LIMIT_MAX = (SOFTWARE_POSITION_LIMIT, 2)
 
@@ -204,7 +207,7 @@ class VirtualCia402Drive(VirtualDrive):
         """Actual values, mode checks, quick-stop completion and the statusword."""
         if self.state is State.OPERATION_ENABLED:
             self._mode.end_cycle()
-        elif self.state is State.QUICK_STOP_ACTIVE and self._quick_stop.done and \
+        elif self.state is State.QUICK_STOP_ACTIVE and self._halted() and \
                 self._quick_stop_option() in _QUICK_STOP_TO_DISABLED:
             self._enter(State.SWITCH_ON_DISABLED)
         units, values = self.units, self.node.store.values
@@ -320,6 +323,10 @@ class VirtualCia402Drive(VirtualDrive):
         if old is State.FAULT and state is State.SWITCH_ON_DISABLED:
             self.node.emcy.clear()
 
+    def _halted(self) -> bool:
+        """The quick-stop ramp is done and the shaft stands still (below STANDSTILL_RAD_S)."""
+        return self._quick_stop.done and abs(self.velocity_rad_s()) < STANDSTILL_RAD_S
+
     def _begin_quick_stop(self) -> None:
         option = self._quick_stop_option()
         if option == 0:
@@ -351,6 +358,6 @@ class VirtualCia402Drive(VirtualDrive):
                 word |= Statusword.INTERNAL_LIMIT
             if self.state is State.OPERATION_ENABLED:
                 word |= self._mode.status_bits
-            elif self._quick_stop.done:
+            elif self._halted():
                 word |= Statusword.TARGET_REACHED
         self.node.store.values[self._status_slot] = word

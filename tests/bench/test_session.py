@@ -137,7 +137,9 @@ def test_heartbeat_loss_aborts_and_keeps_the_data(capsys: pytest.CaptureFixture[
     cycles = results["cycle_stats"]["count"]
     assert 150 < cycles < 300
     rows = pq.read_table(folder / "signals.parquet").num_rows
-    assert cycles - 2 <= rows <= cycles  # the failing cycle and teardown's are not recorded
+    before_teardown, ramp, _ = teardown_of(folder, 1)
+    assert rows == before_teardown - 1  # the failing cycle and teardown's are not recorded
+    assert cycles == before_teardown + ramp
     assert sum(1 for _ in can.LogReader(folder / "trace.asc")) == sum(results["frames"].values())
 
 
@@ -167,7 +169,8 @@ def test_bus_load_is_checked_before_the_first_sync(capsys: pytest.CaptureFixture
 
 def commands_before_teardown(folder: Path, node_id: int, sync: int) -> int:
     """RPDOs (set-points) the master sent to `node_id` after its `sync`-th SYNC and before
-    its first controlword write by SDO (the teardown's quick stop or disable)."""
+    its first controlword write by SDO or NMT command (the teardown's quick stop, disable or
+    NMT stop)."""
     syncs, commands = 0, 0
     for frame in can.LogReader(folder / "trace.asc"):
         if frame.arbitration_id == 0x080:
@@ -175,10 +178,11 @@ def commands_before_teardown(folder: Path, node_id: int, sync: int) -> int:
         elif syncs >= sync and frame.arbitration_id in (0x200 + node_id, 0x300 + node_id,
                                                          0x400 + node_id):
             commands += 1
-        elif syncs >= sync and 0x601 <= frame.arbitration_id <= 0x67F and \
-                bytes(frame.data[:4]) == b"\x2b\x40\x60\x00":
+        elif syncs >= sync and (frame.arbitration_id == 0x000 or (
+                0x601 <= frame.arbitration_id <= 0x67F
+                and bytes(frame.data[:4]) == b"\x2b\x40\x60\x00")):
             return commands
-    raise AssertionError("the master never wrote a controlword after the fault")
+    raise AssertionError("the master neither wrote a controlword nor sent NMT after the fault")
 
 
 def test_a_drive_fault_without_emcy_aborts_within_one_cycle(capsys: pytest.CaptureFixture[str],
@@ -215,3 +219,40 @@ def test_garbage_on_the_masters_cob_ids_aborts_naming_node_and_frame(
     assert_aborted(code, stderr, results, "node 1: ")
     assert re.search(reason, results["reason"]), results["reason"]
     assert commands_before_teardown(folder_of(results, tmp_path), 1, round(0.1 / 1e-3)) <= 1
+
+
+MOTOR2 = ("nodes.motor2={kind='epos4', node_id=2, increments_per_rev=4096, "
+          "rated_torque_nm=0.5, max_velocity_rad_s=500.0, max_torque_nm=0.5}")
+
+
+def teardown_of(folder: Path, node_id: int) -> tuple[int, int, int]:
+    """(SYNCs before the quick stop of `node_id`, SYNCs from it to its disable, its TPDO2
+    velocity in rpm at the disable) from the trace."""
+    syncs, quick_stop, velocity_rpm = 0, None, 0
+    for frame in can.LogReader(folder / "trace.asc"):
+        data = bytes(frame.data)
+        if frame.arbitration_id == 0x080:
+            syncs += 1
+        elif frame.arbitration_id == 0x280 + node_id:
+            velocity_rpm = int.from_bytes(data[:4], "little", signed=True)
+        elif frame.arbitration_id == 0x600 + node_id and data[:6] == b"\x2b\x40\x60\x00\x02\x00":
+            quick_stop = syncs
+        elif (frame.arbitration_id == 0x600 + node_id and quick_stop is not None
+              and data[:6] == b"\x2b\x40\x60\x00\x00\x00"):
+            return quick_stop, syncs - quick_stop, velocity_rpm
+    raise AssertionError(f"no quick stop and disable of node {node_id} in the trace")
+
+
+def test_heartbeat_loss_on_one_drive_ramps_every_drive_down_together(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, stderr, results = run(  # two drives with every actual value: a 2 ms cycle
+        capsys, tmp_path, "--set", MOTOR2, "--set", "bench.cycle_period_s=0.002",
+        "--set", "nodes.motor1.heartbeat_timeout_s=0.19",
+        "--set", "sim.faults=[{ kind = 'heartbeat_stop', node_id = 1, at_s = 0.15 }]")
+    assert_aborted(code, stderr, results, "node 1: heartbeat lost")
+    folder = folder_of(results, tmp_path)
+    stop_1, _, _ = teardown_of(folder, 1)
+    stop_2, ramp_2, rpm_2 = teardown_of(folder, 2)
+    assert 0.29 <= stop_1 * 0.002 <= 0.30  # lost in the CST push
+    assert stop_2 == stop_1  # both quick-stopped before any teardown cycle
+    assert ramp_2 >= 2 and abs(rpm_2) < 10  # on its quick-stop ramp to rest, then disabled
