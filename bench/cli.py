@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from procedures.registry import PROCEDURES, get_procedure
-from protocols.errors import EXIT_BAD_INPUT, EXIT_PASS, StiffBenchError
+from protocols.errors import EXIT_ABORTED, EXIT_BAD_INPUT, EXIT_PASS, StiffBenchError
 
 if TYPE_CHECKING:
     from pydantic import BaseModel
@@ -161,6 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         word = "error" if error.exit_code == EXIT_BAD_INPUT else "aborted"
         print(f"bench: {word}: {error}", file=sys.stderr)
         return error.exit_code
+    except KeyboardInterrupt:  # before a run folder exists, or once its records are written
+        print("bench: aborted: interrupted", file=sys.stderr)
+        return EXIT_ABORTED
     except OSError as error:
         print(f"bench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT

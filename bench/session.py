@@ -37,6 +37,7 @@ from bench.config import (
     validate_nodes,
 )
 from bench.context import BenchContext
+from bench.interrupts import interrupts_raise, signals_deferred
 from bench.node_kinds import NODE_MODELS, build_nodes, check_required_nodes
 from bench.operator import SimulatedOperator, TerminalOperator
 from bench.progress import ProgressBar
@@ -51,10 +52,6 @@ from procedures.registry import get_procedure
 from protocols.errors import StiffBenchError
 
 log = logging.getLogger(__name__)
-
-class Interrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM while a run or `bench sim` was going."""
-
 
 @dataclass(frozen=True)
 class RunRequest:
@@ -117,18 +114,6 @@ def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
 
 
 @contextmanager
-def interrupts_raise() -> Iterator[None]:
-    """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block."""
-    def handler(signum: int, _frame: object) -> None:
-        raise Interrupted(signal.Signals(signum).name)
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-@contextmanager
 def run_log(path: Path) -> Iterator[None]:
     """Send every log record of the process to the run's log file during the block."""
     handler = logging.FileHandler(path, encoding="utf-8")
@@ -185,9 +170,10 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
     with run_log(folder.log), interrupts_raise():
         _Run(procedure, config, folder, record, simulation).execute(
             bus_spec, request.realtime, stdin, stderr)
-    folder.results.write_text(record.to_json(), encoding="utf-8")
-    write_report(folder.report, record, procedure)
-    index.add_run(request.out_dir, record, folder.path)
+    with signals_deferred("the writing of the run's records"):
+        folder.results.write_text(record.to_json(), encoding="utf-8")
+        write_report(folder.report, record, procedure)
+        index.add_run(request.out_dir, record, folder.path)
     return record, folder
 
 
@@ -218,8 +204,9 @@ class _Run:
         except BaseException as error:  # every way out of a run ends in its folder
             aborted = _abort_reason(error)
         finally:
-            self._close()
-            self.record.finish(self.procedure.measurements, aborted)
+            with signals_deferred("the closing of the run", deliver=False):
+                self._close()
+                self.record.finish(self.procedure.measurements, aborted)
             log.info("outcome %s %s", self.record.outcome, self.record.reason)
 
     def _open_bus(self, spec: str) -> can.BusABC:
@@ -255,14 +242,17 @@ class _Run:
         try:
             self.procedure.run(ctx)
         except BaseException:
-            self._teardown(ctx, reraise=False)  # the run's own error is the reason
+            with signals_deferred("the teardown", deliver=False):  # the run is ending anyway
+                self._teardown(ctx, reraise=False)  # the run's own error is the reason
             raise
         else:
-            self._teardown(ctx, reraise=True)
+            with signals_deferred("the teardown"):  # then delivered: the run ends ABORTED
+                self._teardown(ctx, reraise=True)
         finally:
             progress_bar.close()
 
     def _teardown(self, ctx: BenchContext, reraise: bool) -> None:
+        """The procedure's teardown; signals are deferred around it (the drives first)."""
         try:
             self.procedure.teardown(ctx)
         except Exception:

@@ -13,6 +13,7 @@ import bench.session
 from bench.cli import main
 from drivers.network import MasterNetwork
 from procedures.drive_check import DriveCheck
+from protocols.cia402 import State
 from protocols.od import EPOS4_EDS_PATH
 
 
@@ -256,3 +257,21 @@ def test_heartbeat_loss_on_one_drive_ramps_every_drive_down_together(
     assert 0.29 <= stop_1 * 0.002 <= 0.30  # lost in the CST push
     assert stop_2 == stop_1  # both quick-stopped before any teardown cycle
     assert ramp_2 >= 2 and abs(rpm_2) < 10  # on its quick-stop ramp to rest, then disabled
+
+
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_a_second_interrupt_does_not_interrupt_the_teardown(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, drive_states_on_bus,
+        signal_name: str) -> None:
+    """The second signal comes with the first frame the teardown sends, a few ms after the
+    first (in the CST push): both drives still end disabled, the run ABORTED."""
+    code, stderr, results = run(
+        capsys, tmp_path, "--set", MOTOR2, "--set", "bench.cycle_period_s=0.002",
+        "--set", f"sim.faults=[{{ kind = 'signal', signal = '{signal_name}', at_s = 0.28, "
+                 "count = 2 }]")
+    assert_aborted(code, stderr, results, "interrupted (")
+    folder = folder_of(results, tmp_path)
+    assert set(drive_states_on_bus(folder).values()) == {State.SWITCH_ON_DISABLED}
+    for node_id in (1, 2):
+        _, ramp, rpm = teardown_of(folder, node_id)
+        assert ramp >= 2 and abs(rpm) < 10
