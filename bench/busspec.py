@@ -17,6 +17,7 @@ Spec forms (python-can's own terms: interface, channel, keyword options):
 The bitrate is 1 Mbit/s unless the spec or python-can's configuration says otherwise.
 """
 
+import logging
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +27,7 @@ from bench.literal import parse_literal
 from protocols.errors import BadInputError, RunAbortedError
 
 DEFAULT_BITRATE = 1_000_000
+log = logging.getLogger(__name__)
 
 
 class BusSpecError(BadInputError):
@@ -86,3 +88,14 @@ def open_bus(spec: str, bitrate: int = DEFAULT_BITRATE) -> can.BusABC:
         return can.Bus(**parsed.bus_kwargs(bitrate))
     except (can.CanError, OSError, ImportError, ValueError, TypeError) as error:
         raise BusOpenError(f"cannot open bus {spec!r}: {error}") from error
+
+
+def close_bus(bus: can.BusABC) -> None:
+    """Shut `bus` down. A bus already gone (its interface raises: the python-can-remote
+    server died, the adapter was unplugged) is logged and marked shut down, so that python-can
+    does not try again when the process exits."""
+    try:
+        bus.shutdown()
+    except Exception as error:  # each interface raises its own kinds
+        log.warning("bus %s: shut down after it failed: %s", bus.channel_info, error)
+        can.BusABC.shutdown(bus)

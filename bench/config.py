@@ -58,6 +58,21 @@ class BenchSection(StrictModel):
     """Plant integration steps per cycle in the simulated bench."""
     bus: str | None = None
     """Bus spec (see bench.busspec); None runs the simulated bench in-process."""
+    master_node_id: int = Field(127, ge=1, le=127)
+    """The master's own node-ID: it produces its heartbeat on 0x700 + it."""
+    master_heartbeat_period_s: float = Field(0.05, gt=0.0, le=1.0)
+    """Period of the master's heartbeat (s, bench time: lock-step runs stay repeatable)."""
+    master_heartbeat_timeout_s: float = Field(0.15, gt=0.0, le=10.0)
+    """Silence after which every drive's heartbeat consumer (0x1016) takes the master for
+    lost and stops by itself (0x6007 quick stop, then 0x605A disable)."""
+
+    @model_validator(mode="after")
+    def _master_heartbeat_timeout_covers_its_period(self) -> Self:
+        if self.master_heartbeat_timeout_s <= self.master_heartbeat_period_s:
+            raise ValueError(f"master_heartbeat_timeout_s {self.master_heartbeat_timeout_s} s "
+                             f"must exceed master_heartbeat_period_s "
+                             f"{self.master_heartbeat_period_s} s")
+        return self
 
 
 class FaultConfig(StrictModel):
@@ -234,7 +249,16 @@ def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
         sim=validate_section(SimSection, document.get("sim", {}), "sim"),
     )
     _check_faults_name_nodes(config)
+    _check_master_node_id(config)
     return config
+
+
+def _check_master_node_id(config: RunConfig) -> None:
+    """No node of the bench has the master's node-ID (its heartbeat COB-ID is the master's)."""
+    for name, node in config.nodes.items():
+        if node.node_id == config.bench.master_node_id:
+            raise ConfigError(f"'nodes.{name}.node_id' = {node.node_id}: the master's own "
+                              f"node-ID (bench.master_node_id)")
 
 
 def _check_faults_name_nodes(config: RunConfig) -> None:

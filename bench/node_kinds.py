@@ -59,6 +59,8 @@ class RunSettings:
     drive_feedback: frozenset[Feedback] = ALL_FEEDBACK
     """Actual values the drives send every SYNC besides statusword and position: what the
     run's procedure reads (Procedure.drive_feedback)."""
+    master_heartbeat: tuple[int, float] | None = None
+    """(master node-ID, timeout in s) every drive's heartbeat consumer watches, or None."""
 
 
 class NodeBase(NodeSection):
@@ -118,7 +120,8 @@ class DriveNodeBase(NodeBase):
 
     def drive_config(self, run: RunSettings) -> DriveConfig:
         """The drivers' DriveConfig of this node in a run."""
-        return DriveConfig(**asdict(self.node_config(run)),
+        return DriveConfig(**{**asdict(self.node_config(run)),
+                              "master_heartbeat": run.master_heartbeat},
                            following_error_window_rad=self.following_error_window_rad,
                            feedback=run.drive_feedback)
 
@@ -389,7 +392,9 @@ def build_nodes(network: MasterNetwork, config: RunConfig,
     """The driver of every [nodes.NAME] of `config`, constructed but not yet configured;
     the drives send `drive_feedback` besides statusword and position."""
     kinds = {name: NODE_KINDS[node.kind] for name, node in config.nodes.items()}
-    run = RunSettings(config.bench.cycle_period_s, drive_feedback)
+    bench = config.bench
+    run = RunSettings(bench.cycle_period_s, drive_feedback,
+                      (bench.master_node_id, bench.master_heartbeat_timeout_s))
     drivers = {name: kinds[name].driver(network, node, run)
                for name, node in config.nodes.items()}
     frames = [0, *(dlc for name, d in drivers.items() for dlc in kinds[name].cycle_frames(d))]

@@ -24,7 +24,7 @@ import can
 
 from bench import index
 from bench.benches.registry import BenchDefinition, Simulation, get_bench
-from bench.busspec import open_bus, parse_bus_spec
+from bench.busspec import close_bus, open_bus, parse_bus_spec
 from bench.clock import Clock, LockstepClock, RealtimeClock
 from bench.config import (
     OpenSection,
@@ -108,7 +108,7 @@ def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
     try:
         simulation = definition.build_sim(bus, simulated_hardware(definition, config), realtime)
     except BaseException:
-        bus.shutdown()
+        close_bus(bus)
         raise
     return InProcessSimulation(channel, bus, simulation)
 
@@ -158,7 +158,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
         folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
     except BaseException:
         if simulation is not None:
-            simulation.bus.shutdown()
+            close_bus(simulation.bus)
         raise
     folder.config.write_text(config.to_toml(), encoding="utf-8")
     record = RunRecord(run_id=folder.run_id, procedure=entry.name,
@@ -228,6 +228,7 @@ class _Run:
         self.record.bus_load = nodes.check_bus_load(bench.cycle_period_s, bench.bitrate, stderr)
         clock_type = RealtimeClock if realtime else LockstepClock
         self.clock = clock_type(network, bench.cycle_period_s, tuple(nodes.drivers.values()))
+        network.produce_heartbeat(bench.master_node_id, bench.master_heartbeat_period_s)
         nodes.configure()
         operator = (TerminalOperator(stdin, stderr) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
@@ -263,7 +264,7 @@ class _Run:
     def _close(self) -> None:
         """Close buses and files; take the statistics and the simulated plant's truth."""
         for bus in reversed(self.buses):
-            bus.shutdown()
+            close_bus(bus)
         self.recorder.close()
         self.trace.close()
         record = self.record
@@ -295,4 +296,4 @@ def serve_sim(bench: str, *, config_file: Path | None, sets: tuple[str, ...], bu
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        sim_bus.shutdown()
+        close_bus(sim_bus)

@@ -6,6 +6,7 @@ layouts and device-specific configuration.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,6 +37,8 @@ from protocols.objects import (
 )
 from protocols.od import has_object
 from protocols.pdo import PdoLayout
+
+log = logging.getLogger(__name__)
 
 PDOS_PER_KIND = 4
 
@@ -172,8 +175,12 @@ class CanopenNode:
             sdo.write(PRODUCER_HEARTBEAT_TIME, 0, round(config.heartbeat_period_s * 1e3))
         if config.master_heartbeat is not None:
             master_id, timeout_s = config.master_heartbeat
-            sdo.write(CONSUMER_HEARTBEAT_TIME, 1, check_node_id(master_id) << 16
-                      | round(timeout_s * 1e3))
+            if has_object(od, CONSUMER_HEARTBEAT_TIME, 1):
+                sdo.write(CONSUMER_HEARTBEAT_TIME, 1, check_node_id(master_id) << 16
+                          | round(timeout_s * 1e3))
+            else:
+                log.warning("node %d has no heartbeat consumer 0x1016: it will not stop by "
+                            "itself when the master is lost", self.node_id)
 
     def pdo_layout(self, kind: PdoKind, n: int, objects: Sequence[tuple[int, int]],
                    transmission_type: int) -> PdoLayout:

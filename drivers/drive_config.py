@@ -1,9 +1,9 @@
 """What a CiA 402 drive is told at configuration: its settings (SI) and the SDO writes of them.
 
 The writes carry the motor rated torque, the device's own limits (software position limits a
-margin outside the safety range, velocity and torque limits at the safety limits) and the
-motion profile, in the drive's device units; the driver writes those the node's dictionary
-has writable.
+margin outside the safety range, velocity and torque limits at the safety limits), the
+motion profile and what the drive does when it loses its master (0x6007, 0x605A), in the
+drive's device units; the driver writes those the node's dictionary has writable.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from drivers.canopen_node import NodeConfig
 from drivers.drive_limits import DriveLimits
 from protocols.objects import (
+    ABORT_CONNECTION_OPTION_CODE,
     FOLLOWING_ERROR_WINDOW,
     MAX_PROFILE_VELOCITY,
     MAX_TORQUE,
@@ -22,6 +23,7 @@ from protocols.objects import (
     PROFILE_DECELERATION,
     PROFILE_VELOCITY,
     QUICK_STOP_DECELERATION,
+    QUICK_STOP_OPTION_CODE,
     SOFTWARE_POSITION_LIMIT,
 )
 from protocols.units import DriveUnits, RatedTorqueUnit, VelocityScale
@@ -50,7 +52,10 @@ class DriveConfig(NodeConfig):
     the device's); device_limit_margin_rad: how far outside the safety range the drive's own
     software limits 0x607D sit; state_timeout_s: longest wait for a CiA 402 state or mode;
     halt_timeout_s: longest wait for a quick stop to come to rest in `safe_stop`;
-    feedback: the actual values besides statusword and position the drive sends every SYNC.
+    feedback: the actual values besides statusword and position the drive sends every SYNC;
+    abort_connection_option (0x6007) and quick_stop_option (0x605A): what the drive does by
+    itself when its master is lost (3: quick stop) and how a quick stop ends (2: on the
+    quick-stop ramp, then SWITCH ON DISABLED).
     """
 
     profile_velocity_rad_s: float | None = None
@@ -62,6 +67,8 @@ class DriveConfig(NodeConfig):
     state_timeout_s: float = 0.5
     halt_timeout_s: float = 0.5
     feedback: frozenset[Feedback] = ALL_FEEDBACK
+    abort_connection_option: int = 3
+    quick_stop_option: int = 2
 
 
 def configuration_writes(config: DriveConfig, limits: DriveLimits, units: DriveUnits,
@@ -88,6 +95,8 @@ def configuration_writes(config: DriveConfig, limits: DriveLimits, units: DriveU
         (QUICK_STOP_DECELERATION, 0, velocity.acceleration_to_device(
             config.quick_stop_deceleration_rad_s2, QUICK_STOP_DECELERATION)),
         (MAX_TORQUE, 0, units.nm_to_permille(limits.torque_nm, MAX_TORQUE)),
+        (ABORT_CONNECTION_OPTION_CODE, 0, config.abort_connection_option),
+        (QUICK_STOP_OPTION_CODE, 0, config.quick_stop_option),
     ]
     if config.following_error_window_rad is not None:
         writes.append((FOLLOWING_ERROR_WINDOW, 0, units.rad_to_increments(

@@ -9,6 +9,7 @@ Across processes (`remote`, `socketcan`) `idle` is None and the master blocks on
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from functools import partial
@@ -37,6 +38,8 @@ FaultSink = Callable[[CanopenError], None]
 """Takes a fault the network noticed about a node (its driver raises it at its next check)."""
 
 EMCY_SIZE = 8
+_TIME_EPSILON_S = 1e-9
+"""Slack of the heartbeat's due times against rounding of bench time (s)."""
 IDLE_SLICE_S = 1e-3
 """Longest blocking receive between two calls of `idle` while waiting (s)."""
 
@@ -74,6 +77,9 @@ class MasterNetwork:
         nothing it would wait for."""
         self._started: set[int] = set()
         self._fault_sinks: dict[int, FaultSink] = {}
+        self._heartbeat: tuple[int, float] | None = None
+        self._heartbeat_start_s = self._heartbeat_due_s = 0.0
+        self._heartbeats = 0
         self.sync_count = 0
         """SYNC frames sent so far: the cycle number of the fresh stamps."""
         self.fresh_count = 0
@@ -160,6 +166,8 @@ class MasterNetwork:
         pending frames are always dispatched, so a zero timeout still drains the queue. The
         clock is read when the queue is empty and every 64 frames on a busy bus.
         """
+        if self._heartbeat is not None:
+            self._beat()
         if predicate():
             return True
         recv, idle, tap, handlers = self._receive, self.idle, self.on_frame, self._handlers
@@ -197,6 +205,8 @@ class MasterNetwork:
         self.sync_count += 1
         self.fresh_count = 0
         self.send(SYNC, b"")
+        if self._heartbeat is not None:
+            self._beat()
 
     def mark_fresh(self, stamp: int) -> int:
         """Count a TPDO as fresh in this cycle unless its `stamp` says it already was.
@@ -219,8 +229,28 @@ class MasterNetwork:
         self.send(NMT, encode_nmt(command, node_id))
 
     def send_heartbeat(self, node_id: int, state: NmtState = NmtState.OPERATIONAL) -> None:
-        """Produce the master's own heartbeat (for nodes that consume it via 0x1016)."""
+        """Send one heartbeat of the master's own (for nodes that consume it via 0x1016)."""
         self.send(HEARTBEAT_BASE + node_id, encode_heartbeat(state))
+
+    def produce_heartbeat(self, node_id: int, period_s: float) -> None:
+        """From now on produce the master's heartbeat as node `node_id` every `period_s` (s on
+        `now_s`: bench time in lock-step, so runs repeat), with the first SYNC or frame wait
+        at or after each due time; while the master pumps no frames (hung or killed) none
+        goes out, and every drive's consumer stops its drive."""
+        self._heartbeat = (node_id, period_s)
+        self._heartbeat_start_s = self._heartbeat_due_s = self.now_s()
+        self._heartbeats = 0
+
+    def _beat(self) -> None:
+        assert self._heartbeat is not None
+        now_s = self.now_s()
+        if now_s >= self._heartbeat_due_s - _TIME_EPSILON_S:
+            node_id, period_s = self._heartbeat
+            self.send_heartbeat(node_id)
+            # due times are start + n periods (not a running sum), missed ones are skipped
+            self._heartbeats = max(self._heartbeats + 1, math.floor(
+                (now_s - self._heartbeat_start_s) / period_s + _TIME_EPSILON_S) + 1)
+            self._heartbeat_due_s = self._heartbeat_start_s + self._heartbeats * period_s
 
     def report_faults(self, node_id: int, sink: FaultSink) -> None:
         """Send the faults the network notices about `node_id` to `sink`."""

@@ -9,6 +9,12 @@ event timers, fault times) is the simulated time advanced by SYNC; with `realtim
 wall clock since power-on. `poll()` handles pending frames without blocking (one thread pumps
 both ends); `serve(stop)` blocks on the bus until stopped (an independent master).
 
+A lock-step bench served to another process (`serve`) whose master falls silent - no SYNC
+for MASTER_SILENCE_S of wall time after it had sent some - runs on by itself in real time,
+as a real bench's physics does without its master: cycles without TPDOs at the wall-clock
+pace, so the drives' heartbeat consumers notice the master is gone and stop the drives; the
+next SYNC returns it to lock-step. In-process runs are never free-running.
+
 Hot path: frames are sent through one reused can.Message (python-can's send copies or
 serialises it at once), bound methods are cached, and the SYNC path allocates no dicts.
 """
@@ -24,6 +30,7 @@ from collections.abc import Callable, Iterable, Sequence
 import can
 
 from protocols import cobid, nmt
+from protocols.errors import RunAbortedError
 from protocols.nmt import NmtCommand
 from sim.faults import LINK_FAULTS, FaultInjection, FaultKind, FaultyLink, garbage_frames
 from sim.plant import FaultablePlant, Plant, PlantLimitError
@@ -33,6 +40,16 @@ Route = tuple[Callable[[bytes], None], Callable[[int], None]]
 log = logging.getLogger(__name__)
 _SERVE_POLL_S = 0.05  # how often serve() looks at its stop event
 _REALTIME_TICK_S = 0.001  # heartbeat resolution in real time
+MASTER_SILENCE_S = 1.0
+"""Wall time without SYNC after which a served lock-step bench runs on by itself (s)."""
+
+
+class ServedBusError(RunAbortedError):
+    """The bus a served simulated bench listens on failed (its server or adapter is gone)."""
+
+    def __init__(self, bus: can.BusABC, error: BaseException) -> None:
+        detail = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        super().__init__(f"bus {bus.channel_info}: {type(error).__name__} {detail}".rstrip())
 
 
 class SimBench:
@@ -81,6 +98,7 @@ class SimBench:
         self._message = can.Message(is_extended_id=False)
         self._powered = False
         self._wall_start_ns = 0
+        self._last_sync_wall_s: float | None = None
 
     @property
     def time_s(self) -> float:
@@ -110,7 +128,10 @@ class SimBench:
         # (Message() converts them); bytes keep the virtual bus's deepcopy ~3x cheaper.
         message.data = data  # type: ignore[assignment]
         message.dlc = len(data)
-        self.bus.send(message)
+        try:
+            self.bus.send(message)
+        except Exception as error:  # each interface raises its own kinds
+            raise ServedBusError(self.bus, error) from error
 
     def _rebuild_routes(self) -> None:
         routes: dict[int, list[Route]] = {}
@@ -122,7 +143,10 @@ class SimBench:
         self._routes = {cob_id: tuple(entries) for cob_id, entries in routes.items()}
 
     def _send_error_frame(self) -> None:
-        self.bus.send(can.Message(is_error_frame=True, is_extended_id=False))
+        try:
+            self.bus.send(can.Message(is_error_frame=True, is_extended_id=False))
+        except Exception as error:  # as in _send
+            raise ServedBusError(self.bus, error) from error
 
     def handle(self, msg: can.Message) -> None:
         """Dispatch one received frame (then deliver a pending injected signal)."""
@@ -164,10 +188,16 @@ class SimBench:
 
     def _sync(self) -> None:
         """One communication cycle (see the module docstring)."""
+        self._last_sync_wall_s = time.monotonic()
         for link in self._links:
             link.release()
         for apply in self._apply_rpdos:
             apply()
+        self._cycle(transmit=True)
+
+    def _cycle(self, transmit: bool) -> None:
+        """Devices and plant through one cycle period; the TPDOs due when `transmit` (a
+        SYNC came)."""
         period_ns = self._cycle_period_ns()
         dt_s = period_ns * 1e-9
         for begin in self._begin_cycles:
@@ -178,8 +208,9 @@ class SimBench:
         for end in self._end_cycles:
             end()
         now = self.time_ns
-        for transmit in self._transmit_tpdos:
-            transmit(now)
+        if transmit:
+            for send_tpdos in self._transmit_tpdos:
+                send_tpdos(now)
         self.cycles += 1
         if not self.realtime:
             self._tick(now)
@@ -265,12 +296,43 @@ class SimBench:
         return count
 
     def serve(self, stop: threading.Event) -> None:
-        """Handle frames as they arrive until `stop` is set."""
+        """Handle frames as they arrive until `stop` is set; run on in real time while a
+        lock-step master is silent (module docstring)."""
         self.power_on()
-        recv, handle = self.bus.recv, self.handle
+        recv, handle = self._receive, self.handle
         timeout = _REALTIME_TICK_S if self.realtime else _SERVE_POLL_S
         while not stop.is_set():
             msg = recv(timeout)
             if msg is not None:
                 handle(msg)
             self._realtime_tick()
+            if self._master_silent():
+                self._run_on(stop)
+
+    def _receive(self, timeout_s: float) -> can.Message | None:
+        """The next frame of a served bench; ServedBusError when the bus itself fails."""
+        try:
+            return self.bus.recv(timeout_s)
+        except Exception as error:  # each interface raises its own kinds
+            raise ServedBusError(self.bus, error) from error
+
+    def _master_silent(self) -> bool:
+        """Lock-step, a master sent SYNCs, and none for MASTER_SILENCE_S (wall time)."""
+        last = self._last_sync_wall_s
+        return (not self.realtime and last is not None
+                and time.monotonic() - last > MASTER_SILENCE_S)
+
+    def _run_on(self, stop: threading.Event) -> None:
+        """Cycles without SYNC at the wall-clock pace until a SYNC comes (or `stop`)."""
+        log.warning("no SYNC for %.1f s: the bench runs on in real time", MASTER_SILENCE_S)
+        due = time.monotonic()
+        while not stop.is_set():
+            msg = self._receive(max(0.0, due - time.monotonic()))
+            if msg is not None:
+                self.handle(msg)
+                if not self._master_silent():  # that was a SYNC
+                    log.warning("SYNC again at %.4f s: lock-step", self.time_s)
+                    return
+                continue
+            self._cycle(transmit=False)
+            due += self._cycle_period_ns() * 1e-9

@@ -20,8 +20,17 @@ from functools import partial
 from pathlib import Path
 from typing import ClassVar
 
-from protocols.cia402 import Mode, State, Statusword, modes_from_bits, next_state, statusword_for
+from protocols.cia402 import (
+    Controlword,
+    Mode,
+    State,
+    Statusword,
+    modes_from_bits,
+    next_state,
+    statusword_for,
+)
 from protocols.objects import (
+    ABORT_CONNECTION_OPTION_CODE,
     CONTROLWORD,
     ERROR_CODE,
     HOMING_METHOD,
@@ -70,6 +79,11 @@ _POWERED = frozenset({State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE,
 _QUICK_STOP_TO_DISABLED = frozenset({0, 1, 2, 3, 4})  # 0x605A: others stay in QUICK STOP
 _QUICK_STOP_PROFILE_DECEL = frozenset({1, 5})  # 0x605A: brake with 0x6084 instead of 0x6085
 _QUICK_STOP_OPTION_DEFAULT = 2  # without 0x605A: brake with 0x6085, then SWITCH ON DISABLED
+_ABORT_CONNECTION_DEFAULT = 1  # without 0x6007: a lost master is a fault (CiA 402's default)
+_ABORT_COMMANDS = {2: Controlword.DISABLE_VOLTAGE, 3: Controlword.QUICK_STOP}
+"""0x6007 option -> the command the drive gives itself when its master is lost."""
+COMMUNICATION_ERROR = 0x8100
+"""EMCY / 0x603F code of a lost connection that no heartbeat timeout named (NMT stop)."""
 STANDSTILL_RAD_S = 1.0
 """Below this shaft speed (rad/s, under 10 rpm) a drive at the end of its quick-stop ramp
 counts as halted: target reached, or on to SWITCH ON DISABLED."""
@@ -140,6 +154,7 @@ class VirtualCia402Drive(VirtualDrive):
         if store.has(HOMING_METHOD):
             store.on_write(HOMING_METHOD, 0, self._homing_method_written)
         self.node.application_reset = self._power_on
+        self.node.connection_lost = self._connection_lost
 
     @property
     def store(self) -> ObjectStore:
@@ -337,6 +352,23 @@ class VirtualCia402Drive(VirtualDrive):
         decel = self.units.rpm_s_to_rad_s2(self.node.store.integer(deceleration))
         self._quick_stop = VelocityRamp(self.velocity_rad_s(), 0.0, decel, decel)
         self.torque_nm = self._quick_stop_torque
+
+    def _connection_lost(self, error_code: int | None) -> None:
+        """The master is gone (heartbeat timeout: `error_code`, NMT stop: None): the EMCY,
+        then what 0x6007 says - 0 nothing, 1 fault, 2 disable voltage, 3 quick stop (braking
+        and then as 0x605A says), as a real drive does by itself."""
+        store = self.node.store
+        option = (store.integer(ABORT_CONNECTION_OPTION_CODE)
+                  if store.has(ABORT_CONNECTION_OPTION_CODE) else _ABORT_CONNECTION_DEFAULT)
+        if option == 1:
+            self.raise_fault(COMMUNICATION_ERROR if error_code is None else error_code)
+            return
+        if error_code is not None:
+            self.node.emcy.signal(error_code)
+        command = _ABORT_COMMANDS.get(option)
+        if command is not None:
+            self._enter(next_state(self.state, command, Controlword.ENABLE_OPERATION))
+            self._update_status()
 
     def raise_fault(self, error_code: int) -> None:
         """A fault condition: EMCY with `error_code`, then FAULT with the power stage off.

@@ -1,5 +1,6 @@
 """`bench run` end to end on the in-process simulated bench: outcomes, run folder, aborts."""
 
+import itertools
 import json
 import re
 import tomllib
@@ -275,3 +276,22 @@ def test_a_second_interrupt_does_not_interrupt_the_teardown(
     for node_id in (1, 2):
         _, ramp, rpm = teardown_of(folder, node_id)
         assert ramp >= 2 and abs(rpm) < 10
+
+
+def test_the_master_produces_its_heartbeat_on_bench_time_and_every_drive_consumes_it(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, _, results = run(capsys, tmp_path)
+    assert code == 0
+    syncs, beats, consumer = 0, [], None
+    for frame in can.LogReader(folder_of(results, tmp_path) / "trace.asc"):
+        data = bytes(frame.data)
+        if frame.arbitration_id == 0x080:
+            syncs += 1
+        elif frame.arbitration_id == 0x77F and not frame.is_rx:
+            assert data == b"\x05"  # OPERATIONAL
+            beats.append(syncs)
+        elif frame.arbitration_id == 0x601 and data[:4] == b"\x23\x16\x10\x01":
+            consumer = int.from_bytes(data[4:], "little")
+    assert consumer == 127 << 16 | 150  # the master, 150 ms
+    assert beats[0] == 0 and {b - a for a, b in itertools.pairwise(beats)} == {50}  # 50 ms
+    assert syncs - beats[-1] < 50

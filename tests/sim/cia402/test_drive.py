@@ -331,3 +331,43 @@ def test_without_max_torque_the_limit_is_twice_the_rated_torque(make_bench, tmp_
     _bench(make_bench, drive)
     assert not drive.node.store.has(0x6072)
     assert drive.loops.limit_nm == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(("option", "final"), [(3, State.SWITCH_ON_DISABLED),
+                                               (2, State.SWITCH_ON_DISABLED),
+                                               (1, State.FAULT)])
+def test_a_lost_master_heartbeat_stops_the_drive_by_itself(raw, option, final):
+    """0x1016: master 127, 50 ms; 0x6007 says what the drive does; 0x605A = 2 ends a quick
+    stop disabled. The drive stops on its own time base (the SYNCs), with EMCY 0x8130."""
+    raw.write(NODE, 0x1016, 1, 127 << 16 | 50, 4)
+    raw.write(NODE, 0x6007, 0, option, 2, signed=True)
+    raw.write(NODE, 0x605A, 0, 2, 2, signed=True)
+    raw.enable(NODE, Mode.CSV)
+    raw.write(NODE, 0x60FF, 0, 600, 4, signed=True)
+    raw.sync(100)  # no heartbeat yet: nothing is monitored
+    assert raw.drive_state(NODE) is State.OPERATION_ENABLED
+    raw.exchange(0x77F, b"\x05")  # the master's heartbeat: monitoring starts
+    raw.sync(50)
+    assert raw.drive_state(NODE) is State.OPERATION_ENABLED and raw.emcy_codes(NODE) == []
+    raw.sync(2)  # 52 ms since the heartbeat: lost
+    assert raw.emcy_codes(NODE) == [0x8130]
+    if option == 3:
+        assert raw.drive_state(NODE) is State.QUICK_STOP_ACTIVE
+    raw.sync(200)
+    assert raw.drive_state(NODE) is final
+    if option == 3:  # braked to rest on the quick-stop ramp (2 and 1 switch the power off)
+        assert abs(raw.read(NODE, 0x606C, signed=True)) < 10
+
+
+def test_nmt_stop_makes_the_drive_perform_its_abort_connection_reaction(raw):
+    raw.write(NODE, 0x6007, 0, 3, 2, signed=True)
+    raw.enable(NODE, Mode.CSV)
+    raw.write(NODE, 0x60FF, 0, 600, 4, signed=True)
+    raw.nmt(NmtCommand.START, NODE)
+    raw.sync(100)
+    raw.nmt(NmtCommand.STOP, NODE)
+    raw.sync(200)
+    raw.nmt(NmtCommand.PRE_OPERATIONAL, NODE)
+    assert raw.drive_state(NODE) in (State.QUICK_STOP_ACTIVE, State.SWITCH_ON_DISABLED)
+    assert abs(raw.read(NODE, 0x606C, signed=True)) < 10
+
