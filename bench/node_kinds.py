@@ -188,6 +188,9 @@ class SliderNodeConfig(DriveNodeBase):
     max_speed_m_s: float = Field(gt=0)
     zero_m: float = 0.0
     """Slider position at which the drive reads 0 increments (m)."""
+    home_switch_m: float | None = None
+    """Where the rail's home switch changes state (m; active on the idler side): homing
+    there makes the drive's positions the rail's. None: the rail has no home switch."""
 
     @model_validator(mode="after")
     def _travel_ordered(self) -> Self:
@@ -235,7 +238,7 @@ def _slider(network: MasterNetwork, node: SliderNodeConfig, run: RunSettings) ->
     limits = SliderLimits(node.travel_m, node.max_speed_m_s, node.max_torque_nm)
     drive = Epos4Drive(network, node.node_id, node.od(EPOS4_EDS_PATH), node.units(),
                        limits.drive_limits(geometry), node.drive_config(run))
-    return SliderAxis(drive, geometry, limits)
+    return SliderAxis(drive, geometry, limits, node.home_switch_m)
 
 
 def _encoder(network: MasterNetwork, node: EncoderNodeConfig, run: RunSettings) -> Encoder:
@@ -270,6 +273,12 @@ class SimulatedHardware:
                               f"for this drive (axes: {', '.join(self.plant.axes)})")
         return self.plant.axes.index(name)
 
+    def home_switch(self, name: str) -> str | None:
+        """The plant's home switch on the axis of drive node `name`, if it has one
+        (sensor "<axis>_home_switch")."""
+        sensor = f"{name}_home_switch"
+        return sensor if sensor in self.plant.sensor_names else None
+
     def sensor(self, name: str, kind: str, configured: str | None) -> str:
         """The plant sensor sensor node `name` reads: its own `sensor`, else the default."""
         sensor = configured or self.default_sensors.get(kind)
@@ -286,7 +295,8 @@ def _epos_device(name: str, node: EposNodeConfig | SliderNodeConfig,
                         increments_per_rev=node.increments_per_rev,
                         rated_torque_uNm=node.units().rated_torque_uNm,
                         nominal_inertia_kg_m2=hardware.plant.axis_inertia_kg_m2(axis),
-                        power_on_position_rad=hardware.power_on_positions_rad.get(name, 0.0))
+                        power_on_position_rad=hardware.power_on_positions_rad.get(name, 0.0),
+                        home_switch_sensor=hardware.home_switch(name))
 
 
 def _cia402_device(name: str, node: Cia402NodeConfig, hardware: SimulatedHardware

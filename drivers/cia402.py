@@ -32,7 +32,7 @@ from drivers.cyclic_setpoints import CyclicSetpoints
 from drivers.drive_config import DriveConfig, Feedback, SdoWrite, configuration_writes
 from drivers.drive_limits import DriveLimits
 from drivers.drive_waits import Step, all_bits, wait_state, wait_status
-from drivers.errors import BusTimeout, DeviceFaultError, NotReceivedError
+from drivers.errors import BusTimeout, DeviceFaultError, HomingError, NotReceivedError
 from drivers.network import MasterNetwork
 from drivers.pdo_config import PdoKind
 from drivers.safe_stop import stop_drives
@@ -50,6 +50,7 @@ from protocols.nmt import NmtCommand
 from protocols.objects import (
     CONTROLWORD,
     ERROR_CODE,
+    HOME_OFFSET,
     HOMING_ACCELERATION,
     HOMING_METHOD,
     HOMING_SPEEDS,
@@ -109,6 +110,8 @@ class Cia402Drive(CanopenNode):
     otherwise is a subclass that sets it."""
     homing_methods: ClassVar[frozenset[int]] = CIA402_HOMING_METHODS
     """Homing methods 0x6098 this kind of drive accepts."""
+    home_position_object: ClassVar[int] = HOME_OFFSET
+    """The object homing takes the position at home from (CiA 402: the home offset)."""
     config: DriveConfig
 
     def __init__(self, network: MasterNetwork, node_id: int, od: ObjectDictionary,
@@ -490,6 +493,25 @@ class Cia402Drive(CanopenNode):
         self.start_homing(method, switch_speed_rad_s, zero_speed_rad_s, acceleration_rad_s2)
         self._wait_status(Statusword.HOMING_ATTAINED | Statusword.TARGET_REACHED,
                           "homing attained", timeout_s, step, Statusword.HOMING_ERROR)
+        self.finish_homing()
+
+    def set_home_position(self, position_rad: float) -> None:
+        """The position (rad) the drive takes at home, for the next homing."""
+        self.check()
+        self.sdo.write(self.home_position_object, 0, self.units.rad_to_increments(position_rad))
+
+    def homing_attained(self) -> bool:
+        """From the last statusword: True once homing is attained (HomingError on a homing
+        error), so several drives can home at once on one clock."""
+        self.check()
+        statusword = self.statusword
+        if statusword & Statusword.HOMING_ERROR:
+            raise HomingError(self.node_id, statusword)
+        done = Statusword.HOMING_ATTAINED | Statusword.TARGET_REACHED
+        return statusword & done == done
+
+    def finish_homing(self) -> None:
+        """Drop the homing start bit: the drive holds where homing left it."""
         self._write_controlword(Controlword.ENABLE_OPERATION)
 
     def _ensure_enabled(self, mode: Mode) -> None:

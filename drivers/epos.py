@@ -6,7 +6,8 @@ Where an EPOS4 differs from CiA 402 (drivers.cia402):
 - velocities are rpm and accelerations rpm/s of the motor shaft, not increments/s;
 - 0x6080 max motor speed is set to the velocity limit as well as 0x607F max profile velocity;
 - homing offers the current-threshold methods -1..-4 (against a hard stop, the threshold in
-  0x30B2 in mA) besides the CiA 402 methods.
+  0x30B2 in mA) besides the CiA 402 methods, and takes the position at home from the home
+  position 0x30B0, not the home offset 0x607C.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import ClassVar
 
 from drivers.cia402 import CIA402_HOMING_METHODS, Cia402Drive
 from drivers.drive_config import SdoWrite
-from protocols.objects import EPOS4_CURRENT_THRESHOLD_HOMING, MAX_MOTOR_SPEED
+from protocols.objects import EPOS4_CURRENT_THRESHOLD_HOMING, EPOS4_HOME_POSITION, MAX_MOTOR_SPEED
 from protocols.units import RatedTorqueUnit
 
 CURRENT_THRESHOLD_HOMING_METHODS = frozenset((-1, -2, -3, -4))
@@ -28,6 +29,7 @@ class Epos4Drive(Cia402Drive):
     rated_torque_unit: ClassVar[RatedTorqueUnit] = RatedTorqueUnit.MICRO_NM
     homing_methods: ClassVar[frozenset[int]] = (CIA402_HOMING_METHODS
                                                 | CURRENT_THRESHOLD_HOMING_METHODS)
+    home_position_object: ClassVar[int] = EPOS4_HOME_POSITION
 
     def configuration_writes(self) -> list[SdoWrite]:
         """The CiA 402 writes and 0x6080 max motor speed at the velocity limit."""

@@ -150,6 +150,18 @@ class Drive(Driver, Stoppable, Protocol):
         """Home, waiting for homing attained (s)."""
         ...
 
+    def set_home_position(self, position_rad: float) -> None:
+        """The position (rad) the drive takes at home, for the next homing."""
+        ...
+
+    def homing_attained(self) -> bool:
+        """Homing attained, from the last statusword (HomingError on a homing error)."""
+        ...
+
+    def finish_homing(self) -> None:
+        """Drop the homing start bit after homing."""
+        ...
+
 
 @runtime_checkable
 class Sensor(Driver, Protocol):

@@ -1,10 +1,13 @@
 """A linear slider axis moved by a CiA 402 drive, in metres: travel and speed checked first.
 
 Slider positions are in m along the rail; the drive sees its motor shaft in rad through the
-slider's geometry (drivers.slider_limits; `zero_m` is where the drive reads 0 increments,
-where homing sets it). The slider's safety limits are checked in m and m/s before a command
-reaches the drive, whose own limits (rad) are derived from them. The drive's API stays
-available on the axis (delegated, in rad), so a slider axis is a `Drive` too.
+slider's geometry (drivers.slider_limits; `zero_m` is where the drive reads 0 increments).
+An incremental encoder reads 0 wherever the slider powered up: homing on the rail's home
+switch (`home_switch_m`, active on the idler side of it: CiA 402 method 21) makes the drive
+read the switch's position there, so positions mean the rail's. The slider's safety limits
+are checked in m and m/s before a command reaches the drive, whose own limits (rad) are
+derived from them. The drive's API stays available on the axis (delegated, in rad), so a
+slider axis is a `Drive` too.
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ from drivers.slider_limits import SliderGeometry, SliderLimits
 from protocols.cia402 import Mode, State
 from protocols.pdo import PdoLayout
 
+HOME_SWITCH_METHOD = 21
+"""CiA 402 homing on a negative home switch (active below its edge), ending moving positive."""
+
 
 class SliderAxis:
     """A drive moving a slider: the slider API in m, and the drive's API (rad) delegated.
@@ -25,7 +31,8 @@ class SliderAxis:
     the drive.
     """
 
-    def __init__(self, drive: Drive, geometry: SliderGeometry, limits: SliderLimits) -> None:
+    def __init__(self, drive: Drive, geometry: SliderGeometry, limits: SliderLimits,
+                 home_switch_m: float | None = None) -> None:
         allowed, given = limits.drive_limits(geometry), drive.limits
         if (given.position_rad[0] < allowed.position_rad[0]
                 or given.position_rad[1] > allowed.position_rad[1]
@@ -36,6 +43,8 @@ class SliderAxis:
         self.drive = drive
         self.geometry = geometry
         self.slider_limits = limits
+        self.home_switch_m = home_switch_m
+        """Where the rail's home switch changes state (m); None: the rail has none."""
         self.node_id = drive.node_id
         self.expected_tpdo_cob_ids = drive.expected_tpdo_cob_ids
 
@@ -76,6 +85,20 @@ class SliderAxis:
         k = self.geometry.rad_per_m
         self.drive.home(method, switch_speed_m_s * k, zero_speed_m_s * k, acceleration_m_s2 * k,
                         timeout_s=timeout_s, step=step)
+
+    def start_homing_on_switch(self, search_speed_m_s: float, approach_speed_m_s: float,
+                               acceleration_m_s2: float) -> None:
+        """Start homing on the rail's home switch (method 21; speeds m/s, m/s^2): the drive
+        will read `home_switch_m` there. Wait for it with `homing_attained` (every cycle)."""
+        if self.home_switch_m is None:
+            raise ValueError(f"node {self.node_id}: the slider's rail has no home switch "
+                             "(home_switch_m)")
+        self.slider_limits.check_speed(search_speed_m_s)
+        self.slider_limits.check_speed(approach_speed_m_s)
+        k = self.geometry.rad_per_m
+        self.drive.set_home_position(self.geometry.motor_rad(self.home_switch_m))
+        self.drive.start_homing(HOME_SWITCH_METHOD, search_speed_m_s * k, approach_speed_m_s * k,
+                                acceleration_m_s2 * k)
 
     # --- the drive, delegated (SliderAxis is a Drive in rad of the motor shaft too) ------
     @property
@@ -225,3 +248,15 @@ class SliderAxis:
         """Home the motor shaft (rad/s, rad/s^2), waiting for homing attained (s)."""
         self.drive.home(method, switch_speed_rad_s, zero_speed_rad_s, acceleration_rad_s2,
                         timeout_s=timeout_s, step=step)
+
+    def set_home_position(self, position_rad: float) -> None:
+        """The motor shaft's position (rad) at home, for the next homing."""
+        self.drive.set_home_position(position_rad)
+
+    def homing_attained(self) -> bool:
+        """The drive's homing attained (HomingError on a homing error)."""
+        return self.drive.homing_attained()
+
+    def finish_homing(self) -> None:
+        """Drop the drive's homing start bit."""
+        self.drive.finish_homing()

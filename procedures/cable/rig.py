@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from drivers.errors import BusTimeout
 from drivers.force_sensor import ForceSensor
 from drivers.slider import SliderAxis
 from drivers.tracker import Tracker
@@ -49,11 +50,17 @@ SPEED_RESERVE = 0.95
 class RigSettings:
     """Safety settings of a rig: guard margin (m) from slack and maximum extension, the
     measured extension (m) at or below which a cable counts as slack (see
-    CablePlanningParameters.slack_extension_mm), the longest tracker gap (s)."""
+    CablePlanningParameters.slack_extension_mm), the longest tracker gap (s); and how the
+    sliders home on their switches: search and approach speeds (m/s), acceleration (m/s^2),
+    the longest it may take (s)."""
 
     guard_margin_m: float = 0.001
     slack_extension_m: float = -0.005
     tracker_max_gap_s: float = 0.1
+    homing_search_speed_m_s: float = 0.010
+    homing_approach_speed_m_s: float = 0.002
+    homing_acceleration_m_s2: float = 0.1
+    homing_timeout_s: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,7 @@ class CableRig:
     def __init__(self, ctx: RunContext, params: CableRobotParams, settings: RigSettings, *,
                  use_tracker: bool, extra_signals: Iterable[str] = ()) -> None:
         self.ctx = ctx
+        self.settings = settings
         self.sliders = tuple(require_node(ctx, name, SliderAxis, "slider axis")
                              for name in SLIDER_NODES)
         self.tracker = require_tracker(ctx) if use_tracker else None
@@ -137,14 +145,34 @@ class CableRig:
 
     # --- commands -----------------------------------------------------------------------
     def enable(self) -> None:
-        """Every slider to CSP and OPERATION ENABLED, holding where it is."""
-        self.ctx.cycle()
+        """Every slider homed (`home`), then to CSP and OPERATION ENABLED, holding where it
+        is: the commands start from the positions the drives report."""
+        self.home()
         for slider in self.sliders:
             slider.set_mode(Mode.CSP)
             slider.enable()
         self.cycle()
         self.target_m = self.positions_m()
         self.guard.last_m = self.target_m.copy()
+
+    def home(self) -> None:
+        """All six sliders home on their rails' switches at once, so that their positions
+        are the rail's, wherever they powered up (incremental encoders read 0 there);
+        BusTimeout when they are not all home within the homing timeout."""
+        settings = self.settings
+        for slider in self.sliders:
+            slider.start_homing_on_switch(settings.homing_search_speed_m_s,
+                                          settings.homing_approach_speed_m_s,
+                                          settings.homing_acceleration_m_s2)
+        for _ in range(max(1, math.ceil(settings.homing_timeout_s / self.ctx.cycle_period_s))):
+            self.ctx.cycle()
+            if all(slider.homing_attained() for slider in self.sliders):
+                break
+        else:
+            raise BusTimeout("every slider to home on its rail's switch",
+                             settings.homing_timeout_s)
+        for slider in self.sliders:
+            slider.finish_homing()
 
     def command(self, sliders_m: ArrayLike) -> None:
         """Six slider set-points (m), guarded, for the next cycle."""

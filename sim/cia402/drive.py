@@ -102,6 +102,8 @@ class VirtualCia402Drive(VirtualDrive):
     power_on_position_rad: the position actual (rad) the drive shows at every power-on,
     wherever its plant axis stands: 0 for an incremental encoder, else what an absolute
     encoder reads there (a drive that does not power up at zero).
+    home_switch_sensor: the plant sensor (> 0.5: active) wired to the drive's home-switch
+    input, for homing methods 19-22; None: no switch.
     """
 
     kind: ClassVar[str] = "cia402"
@@ -115,10 +117,12 @@ class VirtualCia402Drive(VirtualDrive):
                  rated_torque_nm: float | None = None,
                  gains: LoopGains | None = None,
                  nominal_inertia_kg_m2: float = 1.0e-5,
-                 power_on_position_rad: float = 0.0) -> None:
+                 power_on_position_rad: float = 0.0,
+                 home_switch_sensor: str | None = None) -> None:
         super().__init__(SlaveNode(node_id, load_od(od_path, node_id)))
         self.axis_ref = axis
         self.power_on_position_rad = power_on_position_rad
+        self.home_switch_sensor = home_switch_sensor
         self.plant: Plant
         self.axis: int  # plant axis index, resolved by bind()
         self.velocity_rad_s: Callable[[], float] = self._unbound
@@ -193,6 +197,9 @@ class VirtualCia402Drive(VirtualDrive):
         self.axis = axis
         self._position = plant.axis_position_rad
         self.velocity_rad_s = partial(plant.axis_velocity_rad_s, axis)  # C call: hot path
+        sensor = self.home_switch_sensor
+        if sensor is not None and sensor not in plant.sensor_names:
+            raise ValueError(f"node {self.node.node_id}: plant has no home switch {sensor!r}")
 
     def _unbound(self) -> float:
         raise RuntimeError(f"node {self.node.node_id}: not bound to a plant")
@@ -200,6 +207,11 @@ class VirtualCia402Drive(VirtualDrive):
     def position_rad(self) -> float:
         """Position actual in the drive's frame (rad of the motor shaft)."""
         return self._position(self.axis) - self.zero_rad
+
+    def home_switch(self) -> bool | None:
+        """The home switch's state (True: active), None when none is wired."""
+        sensor = self.home_switch_sensor
+        return None if sensor is None else self.plant.read_sensor(sensor) > 0.5
 
     def set_position(self, position_rad: float) -> float:
         """Redefine the current position as `position_rad` (homing); returns the frame shift."""

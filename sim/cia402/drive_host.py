@@ -54,3 +54,7 @@ class DriveHost(Protocol):
     def raise_fault(self, error_code: int) -> None:
         """A fault condition: EMCY `error_code`, then the FAULT state with the power off."""
         ...
+
+    def home_switch(self) -> bool | None:
+        """The state of the home switch wired to the drive (True: active), None without one."""
+        ...

@@ -36,7 +36,8 @@ class VirtualEpos4(VirtualCia402Drive):
     gains: servo gains; default tuned for `nominal_inertia_kg_m2` (kg m^2).
     torque_constant_nm_per_a, homing_current_threshold_ma: motor data the homing threshold
     uses when the dictionary lacks 0x3001:05 / 0x30B2.
-    power_on_position_rad: the position actual (rad) at every power-on (VirtualCia402Drive).
+    power_on_position_rad, home_switch_sensor: the position actual (rad) at every power-on,
+    the plant sensor wired as home switch (VirtualCia402Drive).
     """
 
     kind: ClassVar[str] = "epos4"
@@ -49,12 +50,14 @@ class VirtualEpos4(VirtualCia402Drive):
                  gains: LoopGains | None = None, nominal_inertia_kg_m2: float = 1.0e-5,
                  torque_constant_nm_per_a: float = 0.1,
                  homing_current_threshold_ma: int = 500,
-                 power_on_position_rad: float = 0.0) -> None:
+                 power_on_position_rad: float = 0.0,
+                 home_switch_sensor: str | None = None) -> None:
         super().__init__(node_id, axis, od_path=od_path, increments_per_rev=increments_per_rev,
                          rated_torque_nm=None if rated_torque_uNm is None
                          else rated_torque_uNm * 1e-6,
                          gains=gains, nominal_inertia_kg_m2=nominal_inertia_kg_m2,
-                         power_on_position_rad=power_on_position_rad)
+                         power_on_position_rad=power_on_position_rad,
+                         home_switch_sensor=home_switch_sensor)
         self.torque_constant_nm_per_a = torque_constant_nm_per_a
         self.homing_current_threshold_ma = homing_current_threshold_ma
 

@@ -85,12 +85,12 @@ class CurrentThresholdHoming(Homing):
         return self._value(EPOS4_HOME_POSITION, 0, 0)
 
     def torque_nm(self, dt_s: float) -> float:
-        if self.searching and not self._backing_off:
+        if self.searching and self.switch_search is None and not self._backing_off:
             return self.loops.velocity(dt_s, self._ramp.advance(dt_s), self._velocity_rad_s())
-        return self.follow_profile(dt_s)
+        return super().torque_nm(dt_s)
 
     def end_cycle(self) -> None:
-        if self.searching:
+        if self.searching and self.switch_search is None:
             if not self._backing_off:
                 if abs(self.loops.demand_nm) >= self._threshold_nm:
                     self._back_off()

@@ -51,7 +51,11 @@ def test_stiff_tracking_beats_soft_and_calibration_beats_nominal(
 
 
 @pytest.mark.parametrize(("sets", "reason"), [
-    (("plant.disturbance.constant_n=[-1.5, 4.5]",), "cable 3 slack: spring extension"),
+    # the sliders power up at their switches: homing under this load, a few mm, would take
+    # spring 2 beyond its 100 mm and the plant would fault the drives before the monitor sees
+    (("plant.disturbance.constant_n=[-1.5, 4.5]",
+      "plant.initial_slider_positions_m=[0.211, 0.180, 0.202, 0.180, 0.175, 0.180]"),
+     "cable 3 slack: spring extension"),
     (("plant.tracker.dropout_probability=0.05", "plant.tracker.dropout_length_frames=30"),
      "tracker dropout: no valid marker frame for"),
 ])

@@ -56,9 +56,11 @@ def test_calibration_follows_changed_true_springs(run_cable, quick_calibration,
 
 
 def test_clamp_position_parameter_runs_without_the_tracker(run_cable, quick_calibration) -> None:
-    # without the random disturbance the end-effector rests at its equilibrium, computed once
+    # without the random disturbance, and the sliders powered up at their home switches (so
+    # homing hardly moves them), the end-effector rests at its equilibrium there, computed once
     # with models.cable_robot.forward_kinetostatics for the default true robot
     run = run_cable("spring-calibration", *quick_calibration, "plant.disturbance.random_std_n=0",
+                    "plant.initial_slider_positions_m=[0.211, 0.180, 0.202, 0.180, 0.175, 0.180]",
                     "procedure.clamp_position_mm=[0.0161, 2.8737]")
     assert run.code == 0, run.results["reason"]
     assert_springs_recovered(run.results)

@@ -117,8 +117,11 @@ class CablePlantParams(_Frozen):
     disturbance: DisturbanceParams = DisturbanceParams()
     force_sensor: ForceSensorParams = ForceSensorParams()
     tracker: TrackerParams = TrackerParams()  # for the runtime's SimulatedTracker on this plant
-    # slider positions at power-up, axis order slider11, slider12, ..., slider32
-    initial_slider_positions_m: Vec6 = (0.211, 0.180, 0.202, 0.180, 0.175, 0.180)
+    # slider positions at power-up, axis order slider11, slider12, ..., slider32: wherever
+    # the sliders were left, a few mm off their home switches (so the procedures must home)
+    initial_slider_positions_m: Vec6 = (0.216, 0.176, 0.205, 0.185, 0.171, 0.177)
+    # where each rail's home switch changes state (m); it is active on the idler side
+    home_switches_m: Vec6 = (0.211, 0.180, 0.202, 0.180, 0.175, 0.180)
     # where the end-effector starts at rest; None: its elastic equilibrium
     initial_ee_position_m: Vec2 | None = None
     seed: int = 0
@@ -129,4 +132,7 @@ class CablePlantParams(_Frozen):
         if not all(low < p < high for p in self.initial_slider_positions_m):
             raise ValueError(f"initial slider positions must lie between the hard stops "
                              f"{low} m and {high} m")
+        if not all(low < p < high for p in self.home_switches_m):
+            raise ValueError(f"home switches must lie between the hard stops {low} m and "
+                             f"{high} m")
         return self

@@ -7,7 +7,8 @@ with its tension f and slider i2 with f (1 + u . t) along the rail (u: pulley di
 from the end-effector, t: rail direction), which is minus the gradient of the spring energy.
 
 Sensors (`read_sensor`): "cable_force_n" (the in-line sensor, when mounted), "ee_x_m" and
-"ee_y_m" (for the simulated tracker only), "slack_cable_count".
+"ee_y_m" (for the simulated tracker only), "slack_cable_count", and "<axis>_home_switch"
+(1.0 while the slider is on the idler side of its rail's home switch, else 0.0).
 Operator actions: "clamp_end_effector", "release_end_effector", "mount_force_sensor:<cable 1-3>",
 "unmount_force_sensor", "apply_force:<fx_n>,<fy_n>" (a known force on the end-effector, as a
 weight hung over a pulley; it stays until the next apply_force or "remove_force") and
@@ -20,6 +21,7 @@ a spring extended beyond its maximum, a carriage driven into a hard stop above t
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import TypedDict
 
 import numpy as np
@@ -43,6 +45,11 @@ class StiffnessCheck(TypedDict):
     slider_positions_mm: dict[str, float]
     stiffness_matrix_n_per_mm: list[list[float]]
     eigenvalues_n_per_mm: list[float]
+
+
+def _switch_active(slider: ScrewSlider, switch_m: float) -> float:
+    """A rail's home switch: 1.0 on the idler side of `switch_m` (m), else 0.0."""
+    return float(slider.position_m < switch_m)
 
 
 def split_sliders(positions_m: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -89,6 +96,9 @@ class CablePlant:
             "ee_y_m": lambda: self._ee.y_m,
             "slack_cable_count": lambda: float(sum(f <= 0.0 for f in self._tensions_now())),
         }
+        for screw, axis, switch_m in zip(self._sliders, AXES, self.params.home_switches_m,
+                                         strict=True):
+            self._sensors[f"{axis}_home_switch"] = partial(_switch_active, screw, switch_m)
 
     # --- Plant protocol -------------------------------------------------------------------
 

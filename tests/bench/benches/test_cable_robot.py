@@ -27,7 +27,7 @@ from bench.session import RunRequest, load_config, run_procedure, simulated_hard
 from drivers.errors import CanopenError
 from drivers.network import MasterNetwork
 from drivers.slider import SliderAxis
-from models.cable_robot import CableRobotParams, equilibrium
+from models.cable_robot import CableRobotParams, equilibrium, forward_kinetostatics
 from procedures.base import (
     NodeRole,
     Procedure,
@@ -40,7 +40,7 @@ from procedures.cable.rig import SLIDER_NODES, CableRig, RigSettings
 from procedures.registry import ProcedureEntry
 from protocols.cobid import SYNC
 from sim.plants.cable.params import CablePlantParams
-from sim.plants.cable.plant import CablePlant
+from sim.plants.cable.plant import CablePlant, split_sliders
 from sim.plants.cable.tracker_source import SimulatedTracker
 
 PARK_MM = np.array([211.0, 202.0, 175.0, 180.0, 180.0, 180.0])  # planner order
@@ -97,7 +97,10 @@ def test_an_in_process_run_gets_the_simulated_tracker_as_a_node(
     assert isinstance(nodes["tracker"], SimulatedTracker)
     assert all(isinstance(nodes[name], SliderAxis) for name in SLIDER_NODES)
     frame = NodeProbe.seen["frame"]
-    assert frame.valid and abs(frame.y_m - 0.0029) < 0.002  # the power-on equilibrium
+    plant = CablePlantParams()  # the power-on equilibrium of the true robot, sliders unhomed
+    l1, l2 = split_sliders(plant.initial_slider_positions_m)
+    equilibrium_m = forward_kinetostatics(plant.robot.to_model(), l1, l2, np.zeros(2))
+    assert frame.valid and abs(frame.y_m - equilibrium_m[1]) < 0.002
 
 
 @pytest.fixture
@@ -324,3 +327,24 @@ def test_the_guard_refuses_over_extension_at_the_equilibrium_and_slack_at_the_cl
     with pytest.raises(CanopenError, match=r"cable 3 spring extension -1\.\d+ mm"):
         guard.check(slack)
     assert guard.last_m == pytest.approx(PARK_MM * 1e-3)
+
+
+def test_the_sliders_power_up_off_their_switches_and_home_before_they_move() -> None:
+    """Incremental encoders read 0 wherever the sliders powered up (a few mm off their home
+    switches); after the rig's enable every slider reads its true rail position."""
+    plant = CablePlantParams()
+    switches_mm = np.array(plant.home_switches_m)[[0, 2, 4, 1, 3, 5]] * 1e3  # planner order
+    power_up_mm = np.array(plant.initial_slider_positions_m)[[0, 2, 4, 1, 3, 5]] * 1e3
+    assert np.abs(power_up_mm - switches_mm).min() >= 3.0  # not where the drives read zero_m
+    bench = live_bench()
+    try:
+        true_mm = np.array([bench.plant.truth()["slider_positions_mm"][name]
+                            for name in SLIDER_NODES])
+        assert bench.rig.positions_m() * 1e3 == pytest.approx(true_mm, abs=0.01)
+        assert true_mm == pytest.approx(switches_mm, abs=0.05)  # held where they homed
+        homing = [msg for msg in bench.sent if msg.arbitration_id in range(0x601, 0x607)
+                  and bytes(msg.data[:5]) == b"\x2f\x98\x60\x00\x15"]  # 0x6098 = 21
+        assert len(homing) == 6
+    finally:
+        for bus in bench.buses:
+            bus.shutdown()

@@ -371,3 +371,61 @@ def test_nmt_stop_makes_the_drive_perform_its_abort_connection_reaction(raw):
     assert raw.drive_state(NODE) in (State.QUICK_STOP_ACTIVE, State.SWITCH_ON_DISABLED)
     assert abs(raw.read(NODE, 0x606C, signed=True)) < 10
 
+
+class _SwitchedMotor(FreeMotorPlant):
+    """A free motor with a home switch active below `edge_rad` (sensor motor1_home_switch)."""
+
+    def __init__(self, start_rad: float, edge_rad: float) -> None:
+        super().__init__([FreeMotorParams()])
+        self.set_state(0, start_rad)
+        self.edge_rad = edge_rad
+
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        return (*super().sensor_names, "motor1_home_switch")
+
+    def read_sensor(self, name: str) -> float:
+        if name == "motor1_home_switch":
+            return float(self.axis_position_rad(0) < self.edge_rad)
+        return super().read_sensor(name)
+
+
+@pytest.mark.parametrize("start_rad", [3.0, -2.0], ids=["switch-inactive", "switch-active"])
+def test_homing_on_a_home_switch_finds_its_edge_from_either_side(make_bench, drive_class,
+                                                                  start_rad):
+    """Method 21 (negative switch, final approach positive): home is where the switch goes
+    inactive moving positive, wherever the drive powered up; its position there is the home
+    offset 0x607C (the EPOS4's home position 0x30B0)."""
+    edge_rad, home_increments = 0.5, 1000
+    plant = _SwitchedMotor(start_rad, edge_rad)
+    raw = make_bench([drive_class(NODE, "motor1", home_switch_sensor="motor1_home_switch")],
+                     plant)
+    raw.nmt(NmtCommand.START, NODE)
+    assert raw.read(NODE, 0x6064, signed=True) == 0  # incremental: 0 wherever it is
+    home = EPOS4_HOME_POSITION if drive_class is VirtualEpos4 else 0x607C
+    raw.write(NODE, home, 0, home_increments, 4, signed=True)
+    raw.write(NODE, 0x6098, 0, 21, 1)
+    raw.write(NODE, 0x6099, 1, 300, 4)  # rpm: switch search
+    raw.write(NODE, 0x6099, 2, 30, 4)  # rpm: zero search
+    raw.write(NODE, 0x609A, 0, 3000, 4)  # rpm/s
+    raw.enable(NODE, Mode.HMM)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)  # homing start
+    for _ in range(3000):
+        raw.sync()
+        if raw.read(NODE, 0x6041) & 0x1400 == 0x1400:
+            break
+    assert raw.read(NODE, 0x6041) & 0x3400 == 0x1400  # attained, target reached, no error
+    raw.sync(100)
+    edge_error_rad = plant.axis_position_rad(0) - edge_rad
+    assert abs(edge_error_rad) < 0.01  # held at the edge
+    position = raw.read(NODE, 0x6064, signed=True)
+    assert position == pytest.approx(home_increments + edge_error_rad * 4096 / (2 * math.pi),
+                                     abs=2)
+
+
+def test_a_home_switch_method_without_a_switch_is_a_homing_error(raw):
+    raw.write(NODE, 0x6098, 0, 21, 1)
+    raw.enable(NODE, Mode.HMM)
+    raw.write(NODE, 0x6040, 0, 0x1F, 2)
+    raw.sync()
+    assert raw.read(NODE, 0x6041) & 0x2000  # homing error
