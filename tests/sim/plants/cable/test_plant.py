@@ -153,7 +153,8 @@ def test_crash_into_a_hard_stop_faults_the_axis() -> None:
 
 
 def test_axes_are_the_six_sliders_in_node_order() -> None:
-    plant = plant_with(slider=SliderParams(shaft_zero_m=(0.1,) * 6))
+    plant = plant_with(slider=SliderParams(shaft_zero_m=(0.1,) * 6),
+                       initial_slider_positions_m=(0.211, 0.180, 0.202, 0.180, 0.175, 0.180))
     assert AXES == ("slider11", "slider12", "slider21", "slider22", "slider31", "slider32")
     assert plant.axes == AXES
     assert plant.axis_position_rad(2) == pytest.approx((0.202 - 0.1) * 2.0 * math.pi / 0.008)
@@ -263,3 +264,15 @@ def test_parameters_come_from_a_config_table() -> None:
 def test_unknown_sensor_is_refused() -> None:
     with pytest.raises(KeyError, match="no sensor 'force_n'"):
         plant_with().read_sensor("force_n")
+
+
+def test_a_broken_cable_is_reported_with_the_next_step_and_carries_no_tension() -> None:
+    plant = plant_with()
+    assert plant.truth()["tensions_n"][1] > 0.0
+    plant.inject_fault("break_cable:2")
+    with pytest.raises(PlantLimitError, match=r"^cable 2 broke$"):
+        plant.step(2e-4, ZERO_TORQUE)
+    run(plant, 0.01, 2e-4)  # reported once
+    assert plant.truth()["tensions_n"][1] == 0.0
+    with pytest.raises(ValueError, match="unknown fault 'break_cable:4'"):
+        plant.inject_fault("break_cable:4")
