@@ -58,6 +58,8 @@ class BenchSection(StrictModel):
     """Plant integration steps per cycle in the simulated bench."""
     bus: str | None = None
     """Bus spec (see bench.busspec); None runs the simulated bench in-process."""
+    prompt_timeout_s: float = Field(600.0, gt=0.0, le=86400.0)
+    """Longest wait for a person's answer to an operator prompt before the run aborts (s)."""
     master_node_id: int = Field(127, ge=1, le=127)
     """The master's own node-ID: it produces its heartbeat on 0x700 + it."""
     master_heartbeat_period_s: float = Field(0.05, gt=0.0, le=1.0)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -60,10 +60,13 @@ class BenchContext:
         """Show progress (0..1) and the current step."""
         self._progress_bar.update(fraction, step)
 
-    def prompt(self, action: str, message: str) -> str:
-        """Have the operator (the simulated plant, or a person) carry out `action`."""
+    def prompt(self, action: str, message: str, hold: Callable[[], object] | None = None
+               ) -> str:
+        """Have the operator (the simulated plant, or a person) carry out `action`; while a
+        person acts, `hold` (default `cycle`) runs every cycle period."""
         log.info("prompt %s: %s", action, message)
-        answer = self._operator.answer(action, message)
+        answer = self._operator.answer(action, message, hold or self.cycle,
+                                       self._clock.period_s)
         log.info("prompt %s answered: %s", action, answer)
         return answer
 

@@ -230,7 +230,7 @@ class _Run:
         self.clock = clock_type(network, bench.cycle_period_s, tuple(nodes.drivers.values()))
         network.produce_heartbeat(bench.master_node_id, bench.master_heartbeat_period_s)
         nodes.configure()
-        operator = (TerminalOperator(stdin, stderr) if self.sim is None
+        operator = (TerminalOperator(stdin, stderr, bench.prompt_timeout_s) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
         progress_bar = ProgressBar(stderr, self.record.procedure)
         served = {} if self.simulation is None else self.simulation.simulation.served

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Protocol, TypeVar
@@ -95,8 +95,13 @@ class RunContext(Protocol):
         """Report progress (0..1) and the current step on the operator's terminal."""
         ...
 
-    def prompt(self, action: str, message: str) -> str:
-        """Ask the operator for `action` (e.g. "clamp_output"); returns the acknowledgement."""
+    def prompt(self, action: str, message: str, hold: Callable[[], object] | None = None
+               ) -> str:
+        """Ask the operator for `action` (e.g. "clamp_output", shown as the sentence
+        `message`); returns the acknowledgement. While a person acts, `hold` runs every
+        cycle period: one cycle of the procedure's own control that keeps the drives where
+        they are (None: `cycle`, which repeats the set-points in force - right for drives
+        that hold their position themselves, CSP or PPM, or disabled ones)."""
         ...
 
     def measure(self, name: str, value: float) -> bool:

@@ -125,14 +125,15 @@ class SpringCalibration(Procedure):
         clamp_m = self._clamp(ctx, rig, p)
         for n, cable in enumerate(CABLES):
             self._calibrate(ctx, rig, p, clamp_m, cable, n)
-        ctx.prompt("release_end_effector", "Release the end-effector clamp")
+        ctx.prompt("release_end_effector", "Release the end-effector clamp.", hold=rig.cycle)
         rig.guard.clamp_m = None
         self._analyse(ctx)
 
     def _clamp(self, ctx: RunContext, rig: CableRig, p: SpringCalibrationParameters
                ) -> NDArray[np.float64]:
         """Clamp the end-effector; its pose (m)."""
-        ctx.prompt("clamp_end_effector", "Clamp the end-effector where it stands")
+        ctx.prompt("clamp_end_effector", "Clamp the end-effector where it stands.",
+                   hold=rig.cycle)
         clamp_m = p.clamp_position_m
         if clamp_m is None:
             clamp_m = rig.hold(p.pose_average_s).pose_m
@@ -148,7 +149,8 @@ class SpringCalibration(Procedure):
         sensor = rig.force_sensor
         if sensor is not None:
             sensor.offset_n += rig.hold(p.tare_s).force_n
-        ctx.prompt(f"mount_force_sensor:{cable}", f"Mount the force sensor in cable {cable}")
+        ctx.prompt(f"mount_force_sensor:{cable}", f"Mount the force sensor in cable {cable}.",
+                   hold=rig.cycle)
         start = rig.target_m.copy()
         up = np.linspace(p.extension_min_mm, p.extension_max_mm, p.steps)
         schedule = [("up", e) for e in up] + [("down", e) for e in up[-2::-1]]
@@ -169,7 +171,8 @@ class SpringCalibration(Procedure):
                          f"cable {cable} {direction} {extension_mm:.0f} mm")
         rig.signals["set_extension_m"] = math.nan
         rig.move_to(start, p.move_speed_m_s)
-        ctx.prompt("unmount_force_sensor", f"Remove the force sensor from cable {cable}")
+        ctx.prompt("unmount_force_sensor", f"Remove the force sensor from cable {cable}.",
+                   hold=rig.cycle)
 
     def _analyse(self, ctx: RunContext) -> None:
         for cable in CABLES:

@@ -190,13 +190,15 @@ class StiffnessModulation(Procedure):
 
     def _apply(self, ctx: RunContext, rig: CableRig, force_n: np.ndarray) -> None:
         ctx.prompt(f"apply_force:{force_n[0]:.6g},{force_n[1]:.6g}",
-                   f"Hang ({force_n[0]:.3f}, {force_n[1]:.3f}) N on the end-effector")
+                   f"Hang ({force_n[0]:.3f}, {force_n[1]:.3f}) N on the end-effector.",
+                   hold=rig.cycle)
         self._force_applied = True
         rig.signals.update(applied_force_x_n=float(force_n[0]),
                            applied_force_y_n=float(force_n[1]))
 
     def _remove(self, ctx: RunContext, rig: CableRig | None) -> None:
-        ctx.prompt("remove_force", "Take the perturbation force off the end-effector")
+        ctx.prompt("remove_force", "Take the perturbation force off the end-effector.",
+                   hold=None if rig is None else rig.cycle)
         self._force_applied = False
         if rig is not None:
             rig.signals.update(applied_force_x_n=0.0, applied_force_y_n=0.0)

@@ -82,7 +82,7 @@ class VsaDatasheet(Procedure):
         sweeps = run_schedule(ctx, actuator, p, p.torque_deformation, progress=(0.0, 0.6))
         settling = run_settling(ctx, actuator, p, p.settling, probe_stiffness=False,
                                 progress=(0.6, 0.8))
-        ctx.progress(0.8, "maximum torque, output clamped")
+        ctx.progress(0.8, "maximum torque test")
         clamp = clamp_test(ctx, actuator, p.limits)
         ctx.progress(0.88, "no-load speed")
         self.speed = speed_test(ctx, actuator, p, p.limits)

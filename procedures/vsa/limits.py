@@ -146,7 +146,8 @@ def clamp_test(ctx: RunContext, actuator: VsaActuator, schedule: LimitSchedule) 
     top = actuator.model.preset_max_rad
     actuator.move_preset(top, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
     actuator.wait(schedule.hold_s)
-    ctx.prompt("clamp_output", "Clamp the output shaft with the bar hanging (q = 0)")
+    ctx.prompt("clamp_output", "Clamp the output shaft with the bar hanging (q = 0).",
+               hold=actuator.cycle)
     beyond = schedule.overdrive * actuator.max_torque_nm[0] * actuator.model.motor_to_link_ratio
     rise = np.concatenate([_ramp(actuator, 0.0, beyond, schedule.ramp_s),
                            _push(actuator, beyond, schedule)])
@@ -157,7 +158,7 @@ def clamp_test(ctx: RunContext, actuator: VsaActuator, schedule: LimitSchedule) 
     _push(actuator, -beyond, schedule)
     negative = _plateau(actuator, schedule.hold_s)
     _ramp(actuator, -beyond, 0.0, schedule.ramp_s)
-    ctx.prompt("release_output", "Release the output clamp")
+    ctx.prompt("release_output", "Release the output clamp.", hold=actuator.cycle)
     actuator.move_preset(top, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
     actuator.wait(schedule.hold_s)
     return ClampData(rise, positive, negative)
@@ -206,13 +207,13 @@ def speed_test(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameter
     top = actuator.model.preset_max_rad
     bar = params.link_load(mass_hung=False).load
     actuator.move_preset(top, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
-    ctx.prompt("unhang_mass", "Take the test mass off the bar")
+    ctx.prompt("unhang_mass", "Take the test mass off the bar.", hold=actuator.cycle)
     actuator.move_link(schedule.speed_start_rad, schedule.link_move_s, bar, mass_hung=False)
     actuator.wait(schedule.hold_s)
     rows = _speed_run(actuator, schedule)
     actuator.move_link(0.0, schedule.link_move_s, bar, mass_hung=False)
     actuator.wait(schedule.hold_s)
-    ctx.prompt("hang_mass", "Hang the test mass on the bar again")
+    ctx.prompt("hang_mass", "Hang the test mass on the bar again.", hold=actuator.cycle)
     time, link = rows[:, 0], rows[:, 3]
     window = np.abs(link) <= schedule.speed_window_rad
     return SpeedResult(fit_line(time[window], link[window]), time, link)

@@ -8,13 +8,18 @@ Tolerances are the acceptance's: 5 % of the plant's truth, 25 % of the paper's T
 
 from __future__ import annotations
 
+import io
 import os
 import signal
 
 import pytest
 
+import procedures.vsa_datasheet as vsa_datasheet
 from bench.clock import LockstepClock
+from bench.context import BenchContext
+from bench.session import RunRequest, run_procedure
 from models.vsa import DATASHEET_UNITS
+from procedures.base import ProcedureAbortError
 from procedures.vsa.spring_fit import PARAMETERS
 from procedures.vsa.table_i import TABLE_I
 from protocols.cia402 import State
@@ -105,3 +110,28 @@ def test_interrupt_aborts_with_both_drives_disabled(run_vsa, drive_states_on_bus
     assert run.code == 3 and run.results["reason"].startswith("interrupted")
     assert set(drive_states_on_bus(run.folder).values()) <= DISABLED
     assert (run.folder / "signals.parquet").stat().st_size > 0
+
+
+def test_progress_does_not_say_the_output_is_clamped_before_the_operator_did(
+        monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    """The deformation and settling tests are skipped, the run stops at the clamp prompt."""
+    events: list[tuple[str, str]] = []
+    progress = BenchContext.progress
+
+    def noted_progress(ctx: BenchContext, fraction: float, step: str) -> None:
+        events.append(("progress", step))
+        progress(ctx, fraction, step)
+
+    def stop_at_prompt(ctx: BenchContext, action: str, message: str, hold=None) -> str:
+        events.append(("prompt", action))
+        raise ProcedureAbortError("the test stops at the first prompt")
+
+    monkeypatch.setattr(vsa_datasheet, "run_schedule", lambda *args, **kwargs: [])
+    monkeypatch.setattr(vsa_datasheet, "run_settling", lambda *args, **kwargs: None)
+    monkeypatch.setattr(BenchContext, "progress", noted_progress)
+    monkeypatch.setattr(BenchContext, "prompt", stop_at_prompt)
+    record, _ = run_procedure(RunRequest("vsa-datasheet", out_dir=tmp_path),
+                              stdin=io.StringIO(), stderr=io.StringIO())
+    assert record.reason == "the test stops at the first prompt"
+    clamp = events.index(("prompt", "clamp_output"))
+    assert not any("clamped" in step for kind, step in events[:clamp] if kind == "progress")
