@@ -16,11 +16,15 @@ weight hung over a pulley; it stays until the next apply_force or "remove_force"
 true stiffness there is noted for `truth()["stiffness_checks"]`.
 Limits (PlantLimitError, raised once when the limit is crossed, after the step is complete):
 a spring extended beyond its maximum, a carriage driven into a hard stop above the force limit.
+Faults (`inject_fault`, for the fault campaign): "break_cable:1" .. "break_cable:3" - the
+cable breaks and carries no tension from then on; the plant reports it as a PlantLimitError
+with the next step (a fault of every drive).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from functools import partial
 from typing import TypedDict
 
@@ -59,9 +63,11 @@ def split_sliders(positions_m: Sequence[float]) -> tuple[np.ndarray, np.ndarray]
 
 
 class CablePlant:
-    """Simulated elastic mobile cable robot (SI units); implements the Plant protocol."""
+    """Simulated elastic mobile cable robot (SI units); implements the Plant and
+    FaultablePlant protocols."""
 
     axes = AXES
+    plant_faults = ("break_cable:1", "break_cable:2", "break_cable:3")
 
     def __init__(self, params: CablePlantParams | None = None) -> None:
         self.params = params or CablePlantParams()
@@ -90,6 +96,7 @@ class CablePlant:
         self._over_extended = [False] * 3
         self._crashed = [False] * 6
         self._listeners: list[Callable[[], None]] = []
+        self._broken: str | None = None
         self._sensors: dict[str, Callable[[], float]] = {
             "cable_force_n": lambda: self._force_sensor.read(self._tensions_now()),
             "ee_x_m": lambda: self._ee.x_m,
@@ -134,6 +141,20 @@ class CablePlant:
         for listener in self._listeners:
             listener()
         self._check_limits(tensions)
+        if self._broken is not None:
+            broken, self._broken = self._broken, None
+            raise PlantLimitError(f"cable {broken} broke")
+
+    def inject_fault(self, name: str) -> None:
+        """"break_cable:1" .. "break_cable:3" (see the module docstring)."""
+        if name not in self.plant_faults:
+            raise ValueError(f"cable plant: unknown fault {name!r}")
+        cable = int(name[-1]) - 1
+        rates = list(self.robot.spring_rate_n_per_m)
+        rates[cable] = 0.0
+        self.robot = replace(self.robot, spring_rate_n_per_m=(rates[0], rates[1], rates[2]))
+        self._max_tension_n[cable] = 0.0
+        self._broken = name[-1]
 
     @property
     def sensor_names(self) -> tuple[str, ...]:

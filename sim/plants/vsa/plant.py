@@ -30,7 +30,10 @@ Clamp with the bar hanging (q = 0) unless the reading should include gravity. Se
 (`read_sensor`): "output_angle_rad" and "output_encoder_counts" (the output encoder),
 "link_torque_nm" (the clamp's torque sensor: the torque the link puts on the clamp, 0 when
 released). Limits (PlantLimitError, on the step a limit is first crossed): the link strikes a
-hard stop, a spring goes beyond its rated torque.
+hard stop, a spring goes beyond its rated torque. Faults (`inject_fault`, for the fault
+campaign): "break_spring:1" / "break_spring:2" - the spring element breaks and carries no
+torque from then on; as for a spring beyond its rating, the plant reports it as a
+PlantLimitError with the next step (a fault of every drive).
 """
 
 from __future__ import annotations
@@ -62,10 +65,21 @@ def _spring_parameters(spring: SpringElement) -> dict[str, object]:
     return asdict(spring)
 
 
+class _BrokenSpring:
+    """A spring element that broke: no torque, no rating to exceed."""
+
+    low_rad = -math.inf
+    high_rad = math.inf
+
+    def torque(self, _q: float) -> float:
+        return 0.0
+
+
 class VsaPlant:
-    """Simulated VSA-HD (SI units); implements the Plant protocol."""
+    """Simulated VSA-HD (SI units); implements the Plant and FaultablePlant protocols."""
 
     axes = AXES
+    plant_faults = ("break_spring:1", "break_spring:2")
 
     def __init__(self, params: VsaPlantParams | None = None) -> None:
         self.params = params or VsaPlantParams()
@@ -76,9 +90,12 @@ class VsaPlant:
         self._g = self.model.stage_ratio
         self._motor1, self._motor2 = self.model.motor1, self.model.motor2
         limit = self.params.spring_torque_limit_nm
-        self._spring1 = SpringTable(self.model.spring1, limit)
-        self._spring2 = (self._spring1 if self.model.spring2 == self.model.spring1
-                         else SpringTable(self.model.spring2, limit))
+        spring1 = SpringTable(self.model.spring1, limit)
+        self._spring1: SpringTable | _BrokenSpring = spring1
+        self._spring2: SpringTable | _BrokenSpring = (
+            spring1 if self.model.spring2 == self.model.spring1
+            else SpringTable(self.model.spring2, limit))
+        self._broken: str | None = None
         self._damping = self.model.link_damping_nm_s_per_rad
         self._stop_rad = self.params.link.stop_rad
         rng = random.Random(self.params.seed)
@@ -146,6 +163,19 @@ class VsaPlant:
             self._stop_side = 0
             self._select_inverse()
         self._check_springs()
+        if self._broken is not None:
+            broken, self._broken = self._broken, None
+            raise PlantLimitError(f"spring {broken} broke")
+
+    def inject_fault(self, name: str) -> None:
+        """"break_spring:1" or "break_spring:2" (see the module docstring)."""
+        if name not in self.plant_faults:
+            raise ValueError(f"VSA-HD plant: unknown fault {name!r}")
+        if name.endswith("1"):
+            self._spring1 = _BrokenSpring()
+        else:
+            self._spring2 = _BrokenSpring()
+        self._broken = "S" + name[-1]
 
     @property
     def sensor_names(self) -> tuple[str, ...]:

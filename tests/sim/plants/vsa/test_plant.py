@@ -250,3 +250,14 @@ def test_spring_table_matches_the_model(spring) -> None:
     assert float(spring.torque(table.high_rad)) == pytest.approx(40.0)
     beyond = table.torque(table.high_rad + 1e-4)
     assert beyond == pytest.approx(40.0 + 1e-4 * float(spring.stiffness(table.high_rad)))
+
+
+def test_a_broken_spring_is_reported_with_the_next_step_and_carries_no_torque() -> None:
+    plant = VsaPlant()
+    place_at_preset(plant, plant.model.preset_max_rad)
+    plant.inject_fault("break_spring:1")
+    with pytest.raises(PlantLimitError, match=r"^spring S1 broke$"):
+        plant.step(DT, (0.0, 0.0))
+    plant.step(DT, (0.0, 0.0))  # reported once
+    with pytest.raises(ValueError, match="unknown fault 'break_spring:3'"):
+        plant.inject_fault("break_spring:3")
