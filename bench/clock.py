@@ -14,11 +14,11 @@ import time
 from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from drivers.errors import BusTimeout
+from drivers.interfaces import Driver
 from drivers.network import MasterNetwork
 
 LOCKSTEP_TIMEOUT_S = 1.0
@@ -48,23 +48,7 @@ def restore_priority(previous: tuple[int, int] | None) -> None:
         os.sched_setscheduler(0, previous[0], os.sched_param(previous[1]))
 
 
-class SyncNode(Protocol):
-    """What a clock needs of a node's driver: which TPDOs follow each SYNC, and if they came."""
-
-    node_id: int
-    expected_tpdo_cob_ids: tuple[int, ...]
-
-    @property
-    def fresh(self) -> bool:
-        """True when every expected TPDO of the current SYNC cycle has arrived."""
-        ...
-
-    def check(self) -> None:
-        """Raise the node's pending fault, or HeartbeatLostError if it fell silent."""
-        ...
-
-
-def expected_tpdos(nodes: Sequence[SyncNode]) -> int:
+def expected_tpdos(nodes: Sequence[Driver]) -> int:
     """TPDOs the nodes send after each SYNC."""
     return sum(len(node.expected_tpdo_cob_ids) for node in nodes)
 
@@ -75,7 +59,7 @@ class NodeChecks:
     heartbeat abort the run in the cycle they arrive in; the cycles of a teardown then go on
     without raising that node's fault again."""
 
-    def __init__(self, nodes: Sequence[SyncNode]) -> None:
+    def __init__(self, nodes: Sequence[Driver]) -> None:
         self._unreported = tuple(nodes)
 
     def __call__(self) -> None:
@@ -120,7 +104,7 @@ class LockstepClock:
 
     name = "lockstep"
 
-    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[SyncNode]
+    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[Driver]
                  ) -> None:
         self.network = network
         self.period_s = period_s
@@ -183,7 +167,7 @@ class RealtimeClock:
 
     name = "realtime"
 
-    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[SyncNode],
+    def __init__(self, network: MasterNetwork, period_s: float, nodes: Sequence[Driver],
                  spin_s: float = SPIN_S) -> None:
         self.network = network
         self.period_s = period_s

@@ -25,9 +25,13 @@ class Interrupted(KeyboardInterrupt):
 
 @contextmanager
 def interrupts_raise() -> Iterator[None]:
-    """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block."""
+    """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block (signals
+    reach only the main thread: a run in another thread, e.g. a sweep's worker, has none)."""
     def handler(signum: int, _frame: object) -> None:
         raise Interrupted(signal.Signals(signum).name)
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     previous = signal.signal(signal.SIGTERM, handler)
     try:
         yield
@@ -37,7 +41,7 @@ def interrupts_raise() -> Iterator[None]:
 
 @contextmanager
 def signals_deferred(what: str, *, deliver: bool = True) -> Iterator[None]:
-    """Hold SIGINT and SIGTERM during the block (`what` names it for the log); afterwards
+    """Hold SIGINT and SIGTERM while doing `what` (the block, named for the log); afterwards
     deliver the first one that came (its own handler then raises) if `deliver`, else only
     log it. Outside the main thread (where handlers cannot be set) the block just runs."""
     if threading.current_thread() is not threading.main_thread():
@@ -47,8 +51,8 @@ def signals_deferred(what: str, *, deliver: bool = True) -> Iterator[None]:
 
     def note(signum: int, _frame: object) -> None:
         noted.append(signum)
-        log.warning("%s during %s: deferred until it is done", signal.Signals(signum).name,
-                    what)
+        log.warning("%s while %s: %s first", signal.Signals(signum).name, what,
+                    "deferred, finishing it" if deliver else "finishing it")
 
     previous = {signum: signal.signal(signum, note) for signum in DEFERRED}
     try:

@@ -11,20 +11,24 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-from matplotlib.patches import Ellipse
 from numpy.typing import NDArray
 
 from models.cable_robot import CableRobotParams, pulley_positions, rail_directions, vertices
+from procedures.reporting import new_figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 Array = NDArray[np.float64]
 
 ELLIPSE_MM_PER_N_PER_MM = 1000.0
 """Semi-axis length (mm) of a stiffness ellipse per N/mm of eigenvalue, in every figure."""
+SCALE_BAR_N_PER_MM = 0.1
+"""The stiffness the scale bar of a configuration figure stands for (N/mm)."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,8 @@ class ConfigurationView:
 def _ellipse(ax: Axes, centre_mm: Array, k_n_per_m: Array, *, color: str, style: str,
              arrows: bool) -> None:
     """Stiffness ellipse of K at centre (mm), to scale; principal-axis arrows if asked."""
+    from matplotlib.patches import Ellipse
+
     lam, vec = np.linalg.eigh(k_n_per_m)
     semi = lam * 1e-3 * ELLIPSE_MM_PER_N_PER_MM
     angle = float(np.degrees(np.arctan2(vec[1, 1], vec[0, 1])))
@@ -53,6 +59,33 @@ def _ellipse(ax: Axes, centre_mm: Array, k_n_per_m: Array, *, color: str, style:
             dx, dy = vec[:, axis] * semi[axis]
             ax.arrow(centre_mm[0], centre_mm[1], dx, dy, color=colour, width=3.0,
                      length_includes_head=True, head_width=14.0)
+
+
+def _scale_bar(ax: Axes, v_mm: Array) -> None:
+    """A bar below the frame as long as the semi-axis of SCALE_BAR_N_PER_MM."""
+    length = SCALE_BAR_N_PER_MM * ELLIPSE_MM_PER_N_PER_MM
+    x0, y0 = v_mm[:, 0].min(), v_mm[:, 1].min() - 40.0
+    ax.plot([x0, x0 + length], [y0, y0], color="red", linewidth=3.0, solid_capstyle="butt")
+    ax.text(x0 + length + 10.0, y0, f"ellipse semi-axis {SCALE_BAR_N_PER_MM:g} N/mm",
+            va="center", fontsize=7)
+
+
+def configuration_legend(figure: Figure) -> None:
+    """One legend for every configuration panel: markers, lines, ellipses and arrows."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import FancyArrow
+
+    handles = [Line2D([], [], marker="s", color="tab:blue", linestyle="none"),
+               Line2D([], [], marker="o", color="tab:red", linestyle="none"),
+               Line2D([], [], color="black", linewidth=1.0),
+               Line2D([], [], color="red", linewidth=1.5),
+               Line2D([], [], color="darkred", linewidth=1.5, linestyle="--"),
+               FancyArrow(0, 0, 1, 0, color="green", width=0.2),
+               FancyArrow(0, 0, 1, 0, color="gold", width=0.2)]
+    labels = ["cable anchor l_i1", "pulley l_i2", "cable to end-effector",
+              "predicted stiffness ellipse", "measured stiffness ellipse",
+              "major axis (stiffest direction)", "minor axis"]
+    figure.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
 
 
 def draw_configuration(ax: Axes, params: CableRobotParams, view: ConfigurationView) -> None:
@@ -78,6 +111,7 @@ def draw_configuration(ax: Axes, params: CableRobotParams, view: ConfigurationVi
         centre = pose if view.measured_pose_m is None else view.measured_pose_m * 1e3
         _ellipse(ax, centre, view.measured_k_n_per_m, color="darkred", style="--",
                  arrows=False)
+    _scale_bar(ax, v)
     ax.set_aspect("equal")
     ax.set_title(view.title, fontsize=9)
     ax.set_xlabel("x (mm)")
@@ -88,10 +122,11 @@ def configurations(params: CableRobotParams, views: Sequence[ConfigurationView],
                    columns: int = 3) -> Figure:
     """A grid of configurations, `columns` per row."""
     rows = -(-len(views) // columns)
-    figure = Figure(figsize=(4.2 * columns, 4.2 * rows))
+    figure = new_figure(figsize=(4.2 * columns, 4.2 * rows))
     for n, view in enumerate(views, start=1):
         draw_configuration(figure.add_subplot(rows, columns, n), params, view)
-    figure.tight_layout()
+    figure.tight_layout(rect=(0.0, 0.08 / rows, 1.0, 1.0))
+    configuration_legend(figure)
     return figure
 
 
@@ -113,7 +148,7 @@ class SliderPlan(Protocol):
 
 def slider_trajectories(plans: Sequence[SliderPlan]) -> Figure:
     """Slider positions (mm) against time of each plan, l1 and l2 of every side."""
-    figure = Figure(figsize=(11, 6))
+    figure = new_figure(figsize=(11, 6))
     styles = {"raw": (":", 1.0), "velocity-limited": ("-", 1.6), "soft": ("--", 1.2)}
     colours = ("tab:blue", "tab:orange", "tab:green")
     for row, (label, attribute) in enumerate((("l_i1 (cable anchor)", "l1_m"),
@@ -144,7 +179,7 @@ class TrackedRun:
 
 def tracked_circles(runs: Sequence[TrackedRun]) -> Figure:
     """Commanded against tracked paths (mm), and the tracking error along the path."""
-    figure = Figure(figsize=(11, 5))
+    figure = new_figure(figsize=(11, 5))
     path_ax = figure.add_subplot(1, 2, 1)
     error_ax = figure.add_subplot(1, 2, 2)
     commanded = runs[0].commanded_m * 1e3
@@ -200,7 +235,7 @@ class LineOfSpring(Protocol):
 def calibration_fits(points: Sequence[CalibrationPoint],
                      fits: Sequence[LineOfSpring]) -> Figure:
     """Force against cable length per cable, up and down passes, fitted line, residuals."""
-    figure = Figure(figsize=(4.0 * len(fits), 6))
+    figure = new_figure(figsize=(4.0 * len(fits), 6))
     for n, fit in enumerate(fits):
         ax = figure.add_subplot(2, len(fits), n + 1)
         residual_ax = figure.add_subplot(2, len(fits), len(fits) + n + 1)

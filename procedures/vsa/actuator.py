@@ -9,8 +9,9 @@ wherever the drives' position counters were at power-up or the last run left the
 drives run in CST under the master's position loop (procedures.vsa.position_loop); a motor
 can instead take an open-loop torque (maximum activation, braking, ramps).
 
-Every cycle records the signals below (SI); `phase` numbers the step a procedure is in
-(`Phase`). A link angle beyond `link_limit_rad` aborts the run before the hard stops.
+Every cycle records the signals below (SI); `phase` names the step a procedure is in
+(`Phase`, recorded as its lower-case name). A link angle beyond `link_limit_rad` aborts the
+run before the hard stops.
 """
 
 from __future__ import annotations
@@ -181,7 +182,7 @@ class VsaActuator:
                         th2_reference_rad=th2_reference,
                         link_rad=link, clamp_torque_nm=clamp,
                         motor1_torque_nm=self._torque_nm[0], motor2_torque_nm=self._torque_nm[1],
-                        phase=float(self.phase))
+                        phase=self.phase.name.lower())
         if self._trace is not None:
             self._trace.append((self.ctx.time_s, th1, th2, link, clamp, *self._torque_nm))
 
