@@ -20,6 +20,7 @@ The bitrate is 1 Mbit/s unless the spec or python-can's configuration says other
 import logging
 from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import urlsplit
 
 import can
 
@@ -69,6 +70,8 @@ def parse_bus_spec(text: str) -> BusSpec:
         raise BusSpecError(f"bad bus spec {text!r}: expected INTERFACE:CHANNEL, e.g. virtual:b0")
     if interface not in can.VALID_INTERFACES:
         raise BusSpecError(f"bad bus spec {text!r}: unknown python-can interface {interface!r}")
+    if interface == "remote":
+        _check_remote_address(text, channel)
     options: dict[str, object] = {}
     for pair in pairs:
         key, eq, value = pair.partition("=")
@@ -79,6 +82,19 @@ def parse_bus_spec(text: str) -> BusSpec:
         except ValueError as error:
             raise BusSpecError(f"bad bus spec {text!r}: option {key.strip()!r}: {error}") from None
     return BusSpec(text, interface, channel, options)
+
+
+def _check_remote_address(text: str, channel: str) -> None:
+    """A python-can-remote channel (`HOST:PORT` or `ws://HOST:PORT/`) names a host and, if
+    any, a TCP port 1-65535: a typo is bad input, not a connection refused mid-run."""
+    address = urlsplit(channel if "://" in channel else f"ws://{channel}")
+    try:
+        port = address.port
+    except ValueError:
+        port = 0
+    if not address.hostname or port == 0:
+        raise BusSpecError(f"bad bus spec {text!r}: {channel!r} is no HOST:PORT with a TCP "
+                           "port 1-65535")
 
 
 def open_bus(spec: str, bitrate: int = DEFAULT_BITRATE) -> can.BusABC:

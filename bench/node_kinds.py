@@ -196,6 +196,10 @@ class SliderNodeConfig(DriveNodeBase):
     def _travel_ordered(self) -> Self:
         if not self.travel_m[0] < self.travel_m[1]:
             raise ValueError(f"travel_m {self.travel_m}: need min < max")
+        switch = self.home_switch_m
+        if switch is not None and not self.travel_m[0] < switch < self.travel_m[1]:
+            raise ValueError(f"home_switch_m {switch} m lies outside travel_m {self.travel_m}: "
+                             "homing would drive the slider beyond its travel")
         return self
 
 

@@ -35,6 +35,9 @@ def out(tmp_path: Path) -> Path:
      "'nodes.motor1': od_file '/nonexistent/drive.eds' not found"),
     (["--bus", ""], "bad bus spec '': expected INTERFACE:CHANNEL"),
     (["--bus", "virtual:x,a=1\n2"], "option 'a': '1\\n2' spans several lines"),
+    (["--bus", "remote:localhost:99999"],  # was: ABORTED run, 'connection refused'
+     "bad bus spec 'remote:localhost:99999': 'localhost:99999' is no HOST:PORT with a TCP port"),
+    (["--bus", "remote:ws://:54701/"], "bad bus spec 'remote:ws://:54701/': 'ws://:54701/' is no"),
     (["--set", "procedure.csp_move_rad=0.5\nprocedure.settle_s=0.1"],
      "--set procedure.csp_move_rad: '0.5\\nprocedure.settle_s=0.1' spans several lines"),
     (["--set", "nodes.motor1.heartbeat_timeout_s=0.05"],
@@ -71,4 +74,15 @@ def test_an_od_file_that_is_no_dictionary_is_named(capsys: pytest.CaptureFixture
                       "--set", f"nodes.motor1.od_file='{garbage}'")
     assert code == 2
     assert f"'nodes.motor1': od_file '{garbage}' is no readable EDS/DCF" in err
+    assert err.count("\n") == 1 and not out.exists()
+
+
+def test_a_home_switch_outside_the_sliders_travel_is_named(capsys: pytest.CaptureFixture[str],
+                                                          out: Path) -> None:
+    """Was: a run whose homing drives the slider towards its hard stop."""
+    code, err = bench(capsys, "run", "spring-calibration", "--out", str(out),
+                      "--set", "nodes.slider11.home_switch_m=0.5")
+    assert code == 2
+    assert ("'nodes.slider11': home_switch_m 0.5 m lies outside travel_m (0.04, 0.32)"
+            in err)
     assert err.count("\n") == 1 and not out.exists()
