@@ -215,6 +215,13 @@ class SimBench:
         if not self.realtime:
             self._tick(now)
 
+    def run_without_master(self, cycles: int) -> None:
+        """`cycles` cycle periods of devices and plant with no master on the bus (no SYNC,
+        so no TPDOs): what the devices do by themselves once it is gone - their heartbeat
+        consumers notice and they perform their fault reactions (the fault campaign)."""
+        for _ in range(cycles):
+            self._cycle(transmit=False)
+
     def _advance_plant(self, h_s: float) -> None:
         drives, torques, step = self._drives, self._torques, self.plant.step
         try:
