@@ -109,6 +109,9 @@ OUT_OF_PROCESS = (
      "tests/bench/test_crash_safety.py"),
     ("python-can-remote server killed", "single-drive over python-can-remote",
      "ABORTED naming the bus, exit 3, results.json written", "tests/bench/test_remote.py"),
+    ("sim process killed (SIGKILL)", "single-drive over python-can-remote",
+     "ABORTED naming node 1 (its TPDOs stop), exit 3, results.json written",
+     "tests/bench/test_remote.py"),
     ("disk full", "single-drive", "ABORTED naming the disk, exit 3 (records engineer)",
      "tests/bench/test_crash_safety.py"),
 )

@@ -168,3 +168,29 @@ def test_the_remote_server_dying_mid_run_aborts_it_cleanly_naming_the_bus(tmp_pa
     assert stderr.startswith(f"bench: aborted: bus {remote_bus}: ") and stderr.count("\n") == 1
     results = json.loads((Path(stdout.split()[-1]) / "results.json").read_text())
     assert results["outcome"] == "ABORTED" and results["reason"].startswith(f"bus {remote_bus}")
+
+
+def test_the_sim_process_killed_mid_run_aborts_it_naming_the_node(remote_bus: str,
+                                                                  tmp_path: Path) -> None:
+    """The devices vanish with their process: the master notices in the next cycle (the
+    TPDOs of node 1 do not come) and ends ABORTED with a one-line reason and its records."""
+    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus), cwd=ROOT,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    tester = can.Bus(interface="remote", channel=remote_bus.removeprefix("remote:"))
+    try:
+        assert sim.stdout.readline().startswith("bench sim single-drive: serving on")
+        run = subprocess.Popen(bench("run", "drive-check", "--bus", remote_bus, "--out",
+                                     str(tmp_path), "--set", "procedure.csp_move_s=10"),
+                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+        wait_for_syncs(tester, 300)
+        sim.kill()
+        stdout, stderr = run.communicate(timeout=TIMEOUT_S)
+    finally:
+        tester.shutdown()
+        stop(sim, signal.SIGKILL)
+    assert run.returncode == 3, stderr
+    assert stderr.startswith("bench: aborted: ") and "node 1" in stderr
+    assert stderr.count("\n") == 1 and "Traceback" not in stderr
+    results = json.loads((Path(stdout.split()[-1]) / "results.json").read_text())
+    assert results["outcome"] == "ABORTED" and "node 1" in results["reason"]

@@ -41,8 +41,9 @@ def as_table_row(row: Row) -> dict[str, str]:
 
 
 def test_every_kind_is_in_the_table_on_both_benches() -> None:
-    preamble = table([]).split("| fault | bench | outcome | exit")[0]
-    assert DOC.read_text(encoding="utf-8").startswith(preamble)  # written by the generator
+    empty, text = table([]), DOC.read_text(encoding="utf-8")  # written by the generator:
+    assert text.startswith(empty.split("| fault | bench | outcome | exit")[0])
+    assert text.endswith(empty.split("Faults that need processes")[1])
     rows = table_rows()
     assert [(r["fault"], r["bench"]) for r in rows] == [
         (kind.name, bench) for kind in KINDS for bench in kind.benches]
