@@ -17,8 +17,10 @@ Spec forms (python-can's own terms: interface, channel, keyword options):
 The bitrate is 1 Mbit/s unless the spec or python-can's configuration says otherwise.
 """
 
+import logging
 from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import urlsplit
 
 import can
 
@@ -26,6 +28,7 @@ from bench.literal import parse_literal
 from protocols.errors import BadInputError, RunAbortedError
 
 DEFAULT_BITRATE = 1_000_000
+log = logging.getLogger(__name__)
 
 
 class BusSpecError(BadInputError):
@@ -67,6 +70,8 @@ def parse_bus_spec(text: str) -> BusSpec:
         raise BusSpecError(f"bad bus spec {text!r}: expected INTERFACE:CHANNEL, e.g. virtual:b0")
     if interface not in can.VALID_INTERFACES:
         raise BusSpecError(f"bad bus spec {text!r}: unknown python-can interface {interface!r}")
+    if interface == "remote":
+        _check_remote_address(text, channel)
     options: dict[str, object] = {}
     for pair in pairs:
         key, eq, value = pair.partition("=")
@@ -79,6 +84,19 @@ def parse_bus_spec(text: str) -> BusSpec:
     return BusSpec(text, interface, channel, options)
 
 
+def _check_remote_address(text: str, channel: str) -> None:
+    """A python-can-remote channel (`HOST:PORT` or `ws://HOST:PORT/`) names a host and, if
+    any, a TCP port 1-65535: a typo is bad input, not a connection refused mid-run."""
+    address = urlsplit(channel if "://" in channel else f"ws://{channel}")
+    try:
+        port = address.port
+    except ValueError:
+        port = 0
+    if not address.hostname or port == 0:
+        raise BusSpecError(f"bad bus spec {text!r}: {channel!r} is no HOST:PORT with a TCP "
+                           "port 1-65535")
+
+
 def open_bus(spec: str, bitrate: int = DEFAULT_BITRATE) -> can.BusABC:
     """Open the bus `spec` names at `bitrate` (bit/s); errors name the spec."""
     parsed = parse_bus_spec(spec)
@@ -86,3 +104,14 @@ def open_bus(spec: str, bitrate: int = DEFAULT_BITRATE) -> can.BusABC:
         return can.Bus(**parsed.bus_kwargs(bitrate))
     except (can.CanError, OSError, ImportError, ValueError, TypeError) as error:
         raise BusOpenError(f"cannot open bus {spec!r}: {error}") from error
+
+
+def close_bus(bus: can.BusABC) -> None:
+    """Shut `bus` down. A bus already gone (its interface raises: the python-can-remote
+    server died, the adapter was unplugged) is logged and marked shut down, so that python-can
+    does not try again when the process exits."""
+    try:
+        bus.shutdown()
+    except Exception as error:  # each interface raises its own kinds
+        log.warning("bus %s: shut down after it failed: %s", bus.channel_info, error)
+        can.BusABC.shutdown(bus)

@@ -54,6 +54,25 @@ def expected_tpdos(nodes: Sequence[Driver]) -> int:
     return sum(len(node.expected_tpdo_cob_ids) for node in nodes)
 
 
+class NodeChecks:
+    """Every node checked after every cycle, each one's fault raised once: a fault bit in a
+    TPDO, an EMCY (of a drive or a sensor), a frame its protocol does not allow, a lost
+    heartbeat abort the run in the cycle they arrive in; the cycles of a teardown then go on
+    without raising that node's fault again."""
+
+    def __init__(self, nodes: Sequence[Driver]) -> None:
+        self._unreported = tuple(nodes)
+
+    def __call__(self) -> None:
+        """Check every node not yet reported; raise the first fault found."""
+        for node in self._unreported:
+            try:
+                node.check()
+            except Exception:
+                self._unreported = tuple(n for n in self._unreported if n is not node)
+                raise
+
+
 @dataclass(frozen=True)
 class CycleStats:
     """Cycle statistics of a run. Jitter is |SYNC-to-SYNC interval - period| (us, real time).
@@ -101,7 +120,9 @@ class LockstepClock:
         self.expected_tpdos = expected_tpdos(nodes)
         self.count = 0
         self._started: float | None = None
+        self._check = NodeChecks(nodes)
         network.now_s = lambda: self.time_s
+        network.one_tpdo_per_sync = True
 
     @property
     def time_s(self) -> float:
@@ -109,11 +130,11 @@ class LockstepClock:
         return self.count * self.period_s
 
     def cycle(self) -> None:
-        """One cycle: SYNC, every expected TPDO, heartbeat check.
+        """One cycle: SYNC, every expected TPDO, every node's check (NodeChecks).
 
-        Nodes whose TPDOs did not come are named in the BusTimeout and no longer waited for,
-        so the cycles of a teardown still run the plant and bring the other drives to rest
-        instead of timing out once per drive.
+        Nodes whose TPDOs did not come are named in the BusTimeout, counted as silent and no
+        longer waited for, so the cycles of a teardown still run the plant and bring the
+        other drives to rest instead of timing out once per drive.
         """
         if self._started is None:
             self._started = time.perf_counter()
@@ -127,10 +148,13 @@ class LockstepClock:
             silent = [node for node in self.nodes if not node.fresh]
             self.nodes = tuple(node for node in self.nodes if node.fresh)
             self.expected_tpdos = expected_tpdos(self.nodes)
+            self.network.silent_nodes.update(node.node_id for node in silent)
+            for node in silent:  # a frame it sent and the driver refused says more
+                node.check()
             names = ", ".join(str(node.node_id) for node in silent)
             raise BusTimeout(f"the TPDOs of node {names} after SYNC {self.count}",
                              LOCKSTEP_TIMEOUT_S) from None
-        self.network.check_heartbeats()
+        self._check()
 
     def close(self) -> None:
         """Nothing to release: lock-step changes no process state."""
@@ -157,6 +181,7 @@ class RealtimeClock:
         self.period_s = period_s
         self.expected_tpdos = expected_tpdos(nodes)
         self.spin_s = spin_s
+        self._check = NodeChecks(nodes)
         self.count = 0
         self.overruns = 0
         self.late_frames = 0
@@ -184,7 +209,8 @@ class RealtimeClock:
         return now
 
     def cycle(self) -> None:
-        """One cycle: SYNC at its deadline, then the TPDOs until the next deadline."""
+        """One cycle: SYNC at its deadline, the TPDOs until the next deadline, every node's
+        check (NodeChecks)."""
         if self._started is None:
             self._previous_priority = raise_priority()
             if self._previous_priority is not None:
@@ -206,7 +232,7 @@ class RealtimeClock:
                                     max(0.0, self._deadline - time.perf_counter()))
         except BusTimeout:
             self.late_frames += self.expected_tpdos - self.network.fresh_count
-        self.network.check_heartbeats()
+        self._check()
 
     def close(self) -> None:
         """Give the process its scheduling and its collector back (the cycles are over)."""

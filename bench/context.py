@@ -77,10 +77,13 @@ class BenchContext:
             self._step = step
             self.event(f"step: {step} ({fraction:.0%})")
 
-    def prompt(self, action: str, message: str) -> str:
-        """Have the operator (the simulated plant, or a person) carry out `action`."""
+    def prompt(self, action: str, message: str, hold: Callable[[], object] | None = None
+               ) -> str:
+        """Have the operator (the simulated plant, or a person) carry out `action`; while a
+        person acts, `hold` (default `cycle`) runs every cycle period."""
         self.event(f"prompt {action}: {message}")
-        answer = self._operator.answer(action, message)
+        answer = self._operator.answer(action, message, hold or self.cycle,
+                                       self._clock.period_s)
         self.event(f"prompt {action} answered: {answer}")
         return answer
 

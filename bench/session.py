@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
+from importlib import import_module
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any, TextIO
@@ -32,7 +33,7 @@ import can
 from bench import index
 from bench.archive import archive_location
 from bench.benches.registry import BenchDefinition, Simulation, get_bench
-from bench.busspec import open_bus, parse_bus_spec
+from bench.busspec import close_bus, open_bus, parse_bus_spec
 from bench.clock import Clock, LockstepClock, RealtimeClock
 from bench.config import (
     OpenSection,
@@ -45,6 +46,7 @@ from bench.config import (
     validate_nodes,
 )
 from bench.context import BenchContext
+from bench.interrupts import interrupts_raise, signals_deferred
 from bench.limits import AppliedLimit, applied_limits
 from bench.node_kinds import NODE_MODELS, build_nodes, check_required_nodes
 from bench.operator import SimulatedOperator, TerminalOperator
@@ -62,10 +64,6 @@ from procedures.registry import get_procedure
 from protocols.errors import StiffBenchError
 
 log = logging.getLogger(__name__)
-
-
-class Interrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM while a run or `bench sim` was going."""
 
 
 @dataclass(frozen=True)
@@ -133,43 +131,16 @@ def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
     try:
         simulation = definition.build_sim(bus, simulated_hardware(definition, config), realtime)
     except BaseException:
-        bus.shutdown()
+        close_bus(bus)
         raise
     return InProcessSimulation(channel, bus, simulation)
 
 
-@contextmanager
-def interrupts_raise() -> Iterator[None]:
-    """SIGTERM raises Interrupted like Ctrl-C does, for the duration of the block (signals
-    reach only the main thread: a run in another thread, e.g. a sweep's worker, has none)."""
-    def handler(signum: int, _frame: object) -> None:
-        raise Interrupted(signal.Signals(signum).name)
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-@contextmanager
-def interrupts_deferred() -> Iterator[None]:
-    """Ctrl-C and SIGTERM only logged during the block: what a finished run writes is
-    written whole."""
-    def handler(signum: int, _frame: object) -> None:
-        log.warning("%s while writing the run's outputs: finishing them first",
-                    signal.Signals(signum).name)
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for signum, old in previous.items():
-            signal.signal(signum, old)
+def load_analysis() -> None:
+    """Import what the procedures' analysis imports lazily (scipy.stats: 1-2 s on a busy
+    machine) before the drives are enabled. Imported mid-run, between two cycles, it stalls
+    the cycle with the drives under torque until every drive's heartbeat consumer stops it."""
+    import_module("scipy.stats")
 
 
 @contextmanager
@@ -257,7 +228,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
         folder = RunFolder.create(request.out_dir, entry.name, started.astimezone())
     except BaseException as error:
         if simulation is not None:
-            simulation.bus.shutdown()
+            close_bus(simulation.bus)
         if isinstance(error, OSError) and is_disk_full(error):
             raise DiskFullError.of(error, request.out_dir) from None
         raise
@@ -280,7 +251,7 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
                      record.metadata.dut, record.metadata.operator)
             _Run(procedure, config, folder, record, limits, writer, simulation).execute(
                 bus_spec, request, stdin, stderr, stdout)
-            with interrupts_deferred():
+            with signals_deferred("writing the run's outputs", deliver=False):
                 writer.finish()
                 _side_outputs(folder, record, procedure, request, stderr)
     finally:
@@ -373,7 +344,7 @@ class _Run:
         except BaseException as error:  # every way out of a run ends in its folder
             aborted = _abort_reason(error, self.folder.path)
         finally:
-            with interrupts_deferred():  # a signal now must not cost the record
+            with signals_deferred("closing the run", deliver=False):  # nor the record
                 self._finish(aborted)
 
     def _finish(self, aborted: str | None) -> None:
@@ -402,18 +373,22 @@ class _Run:
         """Open the bus, bring up the nodes, run the procedure and its teardown."""
         config, bench = self.config, self.config.bench
         assert self.recorder is not None
+        load_analysis()
         if self.simulation is not None:  # the simulated bench in this process, pumped by us
             bus_spec = self.simulation.channel
         assert bus_spec is not None
         network = MasterNetwork(self._open_bus(bus_spec), on_frame=self.trace.on_frame,
-                                idle=None if self.sim is None else self.sim.poll)
-        nodes = build_nodes(network, config)
+                                idle=None if self.sim is None else self.sim.poll,
+                                name=self.record.bus,
+                                idle_settles=self.sim is not None and not realtime)
+        nodes = build_nodes(network, config, type(self.procedure).drive_feedback)
         self.record.bus_load = nodes.check_bus_load(bench.cycle_period_s, bench.bitrate, stderr)
         clock_type = RealtimeClock if realtime else LockstepClock
         self.clock = clock_type(network, bench.cycle_period_s, tuple(nodes.drivers.values()))
+        network.produce_heartbeat(bench.master_node_id, bench.master_heartbeat_period_s)
         nodes.configure()
         _guarded("vendor files", lambda: write_vendor_files(self.folder, config, nodes.drivers))
-        operator = (TerminalOperator(stdin, stderr) if self.sim is None
+        operator = (TerminalOperator(stdin, stderr, bench.prompt_timeout_s) if self.sim is None
                     else SimulatedOperator(self.sim.plant))
         progress_bar = ProgressBar(stderr, self.record.procedure, stdout)
         served = {} if self.simulation is None else self.simulation.simulation.served
@@ -425,14 +400,17 @@ class _Run:
         try:
             self.procedure.run(ctx)
         except BaseException:
-            self._teardown(ctx, reraise=False)  # the run's own error is the reason
+            with signals_deferred("tearing down", deliver=False):  # the run is ending anyway
+                self._teardown(ctx, reraise=False)  # the run's own error is the reason
             raise
         else:
-            self._teardown(ctx, reraise=True)
+            with signals_deferred("tearing down"):  # then delivered: the run ends ABORTED
+                self._teardown(ctx, reraise=True)
         finally:
             progress_bar.close()
 
     def _teardown(self, ctx: BenchContext, reraise: bool) -> None:
+        """The procedure's teardown; signals are deferred around it (the drives first)."""
         try:
             self.procedure.teardown(ctx)
         except Exception:
@@ -443,7 +421,7 @@ class _Run:
     def _shut_down(self) -> None:
         """Close the buses; take the statistics and the simulated plant's truth."""
         for bus in reversed(self.buses):
-            bus.shutdown()
+            close_bus(bus)
         record = self.record
         record.frames = self.trace.frames
         if self.clock is not None:
@@ -499,4 +477,4 @@ def serve_sim(bench: str, *, config_file: Path | None, sets: tuple[str, ...], bu
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        sim_bus.shutdown()
+        close_bus(sim_bus)

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Protocol, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from drivers.drive_config import ALL_FEEDBACK, Feedback
 from drivers.interfaces import Drive, Driver
+from drivers.safe_stop import stop_drives
 from drivers.tracker import Tracker
 from procedures.reporting import ReportSection
 from protocols.errors import RunAbortedError
@@ -94,8 +96,13 @@ class RunContext(Protocol):
         """Report progress (0..1) and the current step on the operator's terminal."""
         ...
 
-    def prompt(self, action: str, message: str) -> str:
-        """Ask the operator for `action` (e.g. "clamp_output"); returns the acknowledgement."""
+    def prompt(self, action: str, message: str, hold: Callable[[], object] | None = None
+               ) -> str:
+        """Ask the operator for `action` (e.g. "clamp_output", shown as the sentence
+        `message`); returns the acknowledgement. While a person acts, `hold` runs every
+        cycle period: one cycle of the procedure's own control that keeps the drives where
+        they are (None: `cycle`, which repeats the set-points in force - right for drives
+        that hold their position themselves, CSP or PPM, or disabled ones)."""
         ...
 
     def measure(self, name: str, value: float,
@@ -135,6 +142,10 @@ class Procedure:
 
     parameters: ClassVar[type[ProcedureParameters]] = ProcedureParameters
     measurements: ClassVar[tuple[Measurement, ...]] = ()
+    drive_feedback: ClassVar[frozenset[Feedback]] = ALL_FEEDBACK
+    """The actual values the procedure reads from its drives besides statusword and position
+    (velocity, torque): only these are mapped, so the bus keeps its headroom; a drive
+    raises NotReceivedError for one that is not."""
 
     @classmethod
     def required_nodes(cls, params: Any) -> Mapping[str, NodeRole]:
@@ -160,7 +171,7 @@ class Procedure:
         return ()
 
     def teardown(self, ctx: RunContext) -> None:
-        """Leave every drive safe whatever happened: each drive's safe_stop, cycling the clock
-        so a lock-step plant runs on while the drive ramps down (safe_stop never raises)."""
-        for drive in ctx.drives.values():
-            drive.safe_stop(step=ctx.cycle)
+        """Leave every drive safe whatever happened: all quick-stopped together, the clock
+        cycling so a lock-step plant runs on while they ramp down, then disabled
+        (drivers.safe_stop.stop_drives, which never raises)."""
+        stop_drives(ctx.drives.values(), ctx.cycle)

@@ -26,8 +26,8 @@ from typing import TextIO
 
 from bench.archive import archive_location
 from bench.config import ConfigError
+from bench.interrupts import signals_handled
 from bench.run_folder import write_atomic
-from bench.signal_handlers import signals_handled
 from bench.sweep.coverage import coverage
 from bench.sweep.design import Point, SweepDesign
 from bench.sweep.engine import PointResult, finished_points, run_points

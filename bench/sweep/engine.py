@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from bench.signal_handlers import signals_handled
+from bench.interrupts import signals_handled
 from bench.sweep.design import Point, SweepDesign
 from bench.tomlwrite import quote
 from protocols.errors import BadInputError

@@ -20,8 +20,17 @@ from functools import partial
 from pathlib import Path
 from typing import ClassVar
 
-from protocols.cia402 import Mode, State, Statusword, modes_from_bits, next_state, statusword_for
+from protocols.cia402 import (
+    Controlword,
+    Mode,
+    State,
+    Statusword,
+    modes_from_bits,
+    next_state,
+    statusword_for,
+)
 from protocols.objects import (
+    ABORT_CONNECTION_OPTION_CODE,
     CONTROLWORD,
     ERROR_CODE,
     HOMING_METHOD,
@@ -70,6 +79,14 @@ _POWERED = frozenset({State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE,
 _QUICK_STOP_TO_DISABLED = frozenset({0, 1, 2, 3, 4})  # 0x605A: others stay in QUICK STOP
 _QUICK_STOP_PROFILE_DECEL = frozenset({1, 5})  # 0x605A: brake with 0x6084 instead of 0x6085
 _QUICK_STOP_OPTION_DEFAULT = 2  # without 0x605A: brake with 0x6085, then SWITCH ON DISABLED
+_ABORT_CONNECTION_DEFAULT = 1  # without 0x6007: a lost master is a fault (CiA 402's default)
+_ABORT_COMMANDS = {2: Controlword.DISABLE_VOLTAGE, 3: Controlword.QUICK_STOP}
+"""0x6007 option -> the command the drive gives itself when its master is lost."""
+COMMUNICATION_ERROR = 0x8100
+"""EMCY / 0x603F code of a lost connection that no heartbeat timeout named (NMT stop)."""
+STANDSTILL_RAD_S = 1.0
+"""Below this shaft speed (rad/s, under 10 rpm) a drive at the end of its quick-stop ramp
+counts as halted: target reached, or on to SWITCH ON DISABLED."""
 _LIMIT_MIN = (SOFTWARE_POSITION_LIMIT, 1)
 _LIMIT_MAX = (SOFTWARE_POSITION_LIMIT, 2)
 
@@ -82,6 +99,11 @@ class VirtualCia402Drive(VirtualDrive):
     rated_torque_nm: motor rated torque (N m) to store in 0x6076, in its unit (mN m, as
     CiA 402 has it); None keeps the file's.
     gains: servo gains; default tuned for `nominal_inertia_kg_m2` (kg m^2).
+    power_on_position_rad: the position actual (rad) the drive shows at every power-on,
+    wherever its plant axis stands: 0 for an incremental encoder, else what an absolute
+    encoder reads there (a drive that does not power up at zero).
+    home_switch_sensor: the plant sensor (> 0.5: active) wired to the drive's home-switch
+    input, for homing methods 19-22; None: no switch.
     """
 
     kind: ClassVar[str] = "cia402"
@@ -94,9 +116,13 @@ class VirtualCia402Drive(VirtualDrive):
                  od_path: str | Path = CIA402_EDS_PATH, increments_per_rev: int = 4096,
                  rated_torque_nm: float | None = None,
                  gains: LoopGains | None = None,
-                 nominal_inertia_kg_m2: float = 1.0e-5) -> None:
+                 nominal_inertia_kg_m2: float = 1.0e-5,
+                 power_on_position_rad: float = 0.0,
+                 home_switch_sensor: str | None = None) -> None:
         super().__init__(SlaveNode(node_id, load_od(od_path, node_id)))
         self.axis_ref = axis
+        self.power_on_position_rad = power_on_position_rad
+        self.home_switch_sensor = home_switch_sensor
         self.plant: Plant
         self.axis: int  # plant axis index, resolved by bind()
         self.velocity_rad_s: Callable[[], float] = self._unbound
@@ -132,6 +158,7 @@ class VirtualCia402Drive(VirtualDrive):
         if store.has(HOMING_METHOD):
             store.on_write(HOMING_METHOD, 0, self._homing_method_written)
         self.node.application_reset = self._power_on
+        self.node.connection_lost = self._connection_lost
 
     @property
     def store(self) -> ObjectStore:
@@ -170,6 +197,9 @@ class VirtualCia402Drive(VirtualDrive):
         self.axis = axis
         self._position = plant.axis_position_rad
         self.velocity_rad_s = partial(plant.axis_velocity_rad_s, axis)  # C call: hot path
+        sensor = self.home_switch_sensor
+        if sensor is not None and sensor not in plant.sensor_names:
+            raise ValueError(f"node {self.node.node_id}: plant has no home switch {sensor!r}")
 
     def _unbound(self) -> float:
         raise RuntimeError(f"node {self.node.node_id}: not bound to a plant")
@@ -177,6 +207,11 @@ class VirtualCia402Drive(VirtualDrive):
     def position_rad(self) -> float:
         """Position actual in the drive's frame (rad of the motor shaft)."""
         return self._position(self.axis) - self.zero_rad
+
+    def home_switch(self) -> bool | None:
+        """The home switch's state (True: active), None when none is wired."""
+        sensor = self.home_switch_sensor
+        return None if sensor is None else self.plant.read_sensor(sensor) > 0.5
 
     def set_position(self, position_rad: float) -> float:
         """Redefine the current position as `position_rad` (homing); returns the frame shift."""
@@ -199,7 +234,7 @@ class VirtualCia402Drive(VirtualDrive):
         """Actual values, mode checks, quick-stop completion and the statusword."""
         if self.state is State.OPERATION_ENABLED:
             self._mode.end_cycle()
-        elif self.state is State.QUICK_STOP_ACTIVE and self._quick_stop.done and \
+        elif self.state is State.QUICK_STOP_ACTIVE and self._halted() and \
                 self._quick_stop_option() in _QUICK_STOP_TO_DISABLED:
             self._enter(State.SWITCH_ON_DISABLED)
         units, values = self.units, self.node.store.values
@@ -229,7 +264,7 @@ class VirtualCia402Drive(VirtualDrive):
         self.units = self._drive_units()
         self.loops.limit_nm = self._max_torque_nm()
         self.loops.reset()
-        self.zero_rad = self._position(self.axis)
+        self.zero_rad = self._position(self.axis) - self.power_on_position_rad
         self._modes = {mode: self.create_mode(mode) for mode in self.supported_modes}
         self._select_mode(store.integer(MODES_OF_OPERATION))
         self.state = State.NOT_READY_TO_SWITCH_ON
@@ -315,6 +350,10 @@ class VirtualCia402Drive(VirtualDrive):
         if old is State.FAULT and state is State.SWITCH_ON_DISABLED:
             self.node.emcy.clear()
 
+    def _halted(self) -> bool:
+        """The quick-stop ramp is done and the shaft stands still (below STANDSTILL_RAD_S)."""
+        return self._quick_stop.done and abs(self.velocity_rad_s()) < STANDSTILL_RAD_S
+
     def _begin_quick_stop(self) -> None:
         option = self._quick_stop_option()
         if option == 0:
@@ -325,6 +364,23 @@ class VirtualCia402Drive(VirtualDrive):
         decel = self.units.rpm_s_to_rad_s2(self.node.store.integer(deceleration))
         self._quick_stop = VelocityRamp(self.velocity_rad_s(), 0.0, decel, decel)
         self.torque_nm = self._quick_stop_torque
+
+    def _connection_lost(self, error_code: int | None) -> None:
+        """The master is gone (heartbeat timeout: `error_code`, NMT stop: None): the EMCY,
+        then what 0x6007 says - 0 nothing, 1 fault, 2 disable voltage, 3 quick stop (braking
+        and then as 0x605A says), as a real drive does by itself."""
+        store = self.node.store
+        option = (store.integer(ABORT_CONNECTION_OPTION_CODE)
+                  if store.has(ABORT_CONNECTION_OPTION_CODE) else _ABORT_CONNECTION_DEFAULT)
+        if option == 1:
+            self.raise_fault(COMMUNICATION_ERROR if error_code is None else error_code)
+            return
+        if error_code is not None:
+            self.node.emcy.signal(error_code)
+        command = _ABORT_COMMANDS.get(option)
+        if command is not None:
+            self._enter(next_state(self.state, command, Controlword.ENABLE_OPERATION))
+            self._update_status()
 
     def raise_fault(self, error_code: int) -> None:
         """A fault condition: EMCY with `error_code`, then FAULT with the power stage off.
@@ -346,6 +402,6 @@ class VirtualCia402Drive(VirtualDrive):
                 word |= Statusword.INTERNAL_LIMIT
             if self.state is State.OPERATION_ENABLED:
                 word |= self._mode.status_bits
-            elif self._quick_stop.done:
+            elif self._halted():
                 word |= Statusword.TARGET_REACHED
         self.node.store.values[self._status_slot] = word

@@ -142,15 +142,17 @@ def test_signals_describe_themselves(runs: Runs) -> None:
 
 def test_the_dbc_decodes_the_trace_into_the_recorded_signals(runs: Runs) -> None:
     database = cantools.database.load_file(str(runs.drive_a / "pdo_mapping.dbc"))
-    tpdo1 = database.get_message_by_name("motor1_TPDO1")
-    assert tpdo1.frame_id == 0x181
+    tpdo1 = database.get_message_by_name("motor1_TPDO1")  # statusword, position actual
+    tpdo2 = database.get_message_by_name("motor1_TPDO2")  # velocity, torque actual
+    assert (tpdo1.frame_id, tpdo2.frame_id) == (0x181, 0x281)
     decoded: dict[int, dict[str, float]] = {}
     cycle = 0
     for frame in can.LogReader(str(runs.drive_a / "trace.asc")):
         if frame.arbitration_id == 0x080:
             cycle += 1
-        elif frame.arbitration_id == tpdo1.frame_id and cycle:
-            decoded[cycle] = database.decode_message(frame.arbitration_id, bytes(frame.data))
+        elif frame.arbitration_id in (tpdo1.frame_id, tpdo2.frame_id) and cycle:
+            decoded.setdefault(cycle, {}).update(
+                database.decode_message(frame.arbitration_id, bytes(frame.data)))
     table = pq.read_table(runs.drive_a / "signals.parquet").to_pydict()
     compared = 0
     for n, position, torque in zip(table["cycle"], table["motor1_position_rad"],

@@ -8,13 +8,18 @@ Tolerances are the acceptance's: 5 % of the plant's truth, 25 % of the paper's T
 
 from __future__ import annotations
 
+import io
 import os
 import signal
 
 import pytest
 
+import procedures.vsa_datasheet as vsa_datasheet
 from bench.clock import LockstepClock
+from bench.context import BenchContext
+from bench.session import RunRequest, run_procedure
 from models.vsa import DATASHEET_UNITS
+from procedures.base import ProcedureAbortError
 from procedures.vsa.spring_fit import PARAMETERS
 from procedures.vsa.table_i import TABLE_I
 from protocols.cia402 import State
@@ -64,7 +69,9 @@ def test_default_report_puts_the_measured_row_next_to_the_paper(default_datashee
     ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
     ("plant.spring_kind=sinh", "procedure.spring_kind=sinh", "plant.sinh.rate_per_rad=500",
      "plant.sinh.torque_scale_nm=0.02"),
-], ids=["four-bar-rate", "four-bar-geometry", "load", "sinh", "sinh-changed"])
+    ("plant.power_on_positions_rad=[3.7, -2.2]",),
+], ids=["four-bar-rate", "four-bar-geometry", "load", "sinh", "sinh-changed",
+        "drives-powered-up-away-from-zero"])
 def test_figures_follow_the_changed_truth(run_vsa, short_datasheet, changes) -> None:
     run = run_vsa("vsa-datasheet", *short_datasheet, *changes)
     # the sinh preset range is 1.05 rad: the paper's 0.05 % mean repeatability is ~2 motor
@@ -103,3 +110,28 @@ def test_interrupt_aborts_with_both_drives_disabled(run_vsa, drive_states_on_bus
     assert run.code == 3 and run.results["reason"].startswith("interrupted")
     assert set(drive_states_on_bus(run.folder).values()) <= DISABLED
     assert (run.folder / "signals.parquet").stat().st_size > 0
+
+
+def test_progress_does_not_say_the_output_is_clamped_before_the_operator_did(
+        monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    """The deformation and settling tests are skipped, the run stops at the clamp prompt."""
+    events: list[tuple[str, str]] = []
+    progress = BenchContext.progress
+
+    def noted_progress(ctx: BenchContext, fraction: float, step: str) -> None:
+        events.append(("progress", step))
+        progress(ctx, fraction, step)
+
+    def stop_at_prompt(ctx: BenchContext, action: str, message: str, hold=None) -> str:
+        events.append(("prompt", action))
+        raise ProcedureAbortError("the test stops at the first prompt")
+
+    monkeypatch.setattr(vsa_datasheet, "run_schedule", lambda *args, **kwargs: [])
+    monkeypatch.setattr(vsa_datasheet, "run_settling", lambda *args, **kwargs: None)
+    monkeypatch.setattr(BenchContext, "progress", noted_progress)
+    monkeypatch.setattr(BenchContext, "prompt", stop_at_prompt)
+    record, _ = run_procedure(RunRequest("vsa-datasheet", out_dir=tmp_path),
+                              stdin=io.StringIO(), stderr=io.StringIO())
+    assert record.reason == "the test stops at the first prompt"
+    clamp = events.index(("prompt", "clamp_output"))
+    assert not any("clamped" in step for kind, step in events[:clamp] if kind == "progress")

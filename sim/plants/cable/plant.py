@@ -7,7 +7,8 @@ with its tension f and slider i2 with f (1 + u . t) along the rail (u: pulley di
 from the end-effector, t: rail direction), which is minus the gradient of the spring energy.
 
 Sensors (`read_sensor`): "cable_force_n" (the in-line sensor, when mounted), "ee_x_m" and
-"ee_y_m" (for the simulated tracker only), "slack_cable_count".
+"ee_y_m" (for the simulated tracker only), "slack_cable_count", and "<axis>_home_switch"
+(1.0 while the slider is on the idler side of its rail's home switch, else 0.0).
 Operator actions: "clamp_end_effector", "release_end_effector", "mount_force_sensor:<cable 1-3>",
 "unmount_force_sensor", "apply_force:<fx_n>,<fy_n>" (a known force on the end-effector, as a
 weight hung over a pulley; it stays until the next apply_force or "remove_force") and
@@ -15,11 +16,16 @@ weight hung over a pulley; it stays until the next apply_force or "remove_force"
 true stiffness there is noted for `truth()["stiffness_checks"]`.
 Limits (PlantLimitError, raised once when the limit is crossed, after the step is complete):
 a spring extended beyond its maximum, a carriage driven into a hard stop above the force limit.
+Faults (`inject_fault`, for the fault campaign): "break_cable:1" .. "break_cable:3" - the
+cable breaks and carries no tension from then on; the plant reports it as a PlantLimitError
+with the next step (a fault of every drive).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
+from functools import partial
 from typing import TypedDict
 
 import numpy as np
@@ -46,6 +52,11 @@ class StiffnessCheck(TypedDict):
     eigenvalues_n_per_mm: list[float]
 
 
+def _switch_active(slider: ScrewSlider, switch_m: float) -> float:
+    """A rail's home switch: 1.0 on the idler side of `switch_m` (m), else 0.0."""
+    return float(slider.position_m < switch_m)
+
+
 def split_sliders(positions_m: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """Six slider positions in axis order (m) -> (l1, l2), each (3,) (m)."""
     p = np.asarray(positions_m, dtype=float)
@@ -53,9 +64,11 @@ def split_sliders(positions_m: Sequence[float]) -> tuple[np.ndarray, np.ndarray]
 
 
 class CablePlant:
-    """Simulated elastic mobile cable robot (SI units); implements the Plant protocol."""
+    """Simulated elastic mobile cable robot (SI units); implements the Plant and
+    FaultablePlant protocols."""
 
     axes = AXES
+    plant_faults = ("break_cable:1", "break_cable:2", "break_cable:3")
 
     def __init__(self, params: CablePlantParams | None = None) -> None:
         self.params = params or CablePlantParams()
@@ -84,12 +97,16 @@ class CablePlant:
         self._over_extended = [False] * 3
         self._crashed = [False] * 6
         self._listeners: list[Callable[[], None]] = []
+        self._broken: str | None = None
         self._sensors: dict[str, Callable[[], float]] = {
             "cable_force_n": lambda: self._force_sensor.read(self._tensions_now()),
             "ee_x_m": lambda: self._ee.x_m,
             "ee_y_m": lambda: self._ee.y_m,
             "slack_cable_count": lambda: float(sum(f <= 0.0 for f in self._tensions_now())),
         }
+        for screw, axis, switch_m in zip(self._sliders, AXES, self.params.home_switches_m,
+                                         strict=True):
+            self._sensors[f"{axis}_home_switch"] = partial(_switch_active, screw, switch_m)
 
     # --- Plant protocol -------------------------------------------------------------------
 
@@ -125,6 +142,20 @@ class CablePlant:
         for listener in self._listeners:
             listener()
         self._check_limits(tensions)
+        if self._broken is not None:
+            broken, self._broken = self._broken, None
+            raise PlantLimitError(f"cable {broken} broke")
+
+    def inject_fault(self, name: str) -> None:
+        """"break_cable:1" .. "break_cable:3" (see the module docstring)."""
+        if name not in self.plant_faults:
+            raise ValueError(f"cable plant: unknown fault {name!r}")
+        cable = int(name[-1]) - 1
+        rates = list(self.robot.spring_rate_n_per_m)
+        rates[cable] = 0.0
+        self.robot = replace(self.robot, spring_rate_n_per_m=(rates[0], rates[1], rates[2]))
+        self._max_tension_n[cable] = 0.0
+        self._broken = name[-1]
 
     @property
     def sensor_names(self) -> tuple[str, ...]:
