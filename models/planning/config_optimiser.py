@@ -105,6 +105,7 @@ class ConfigurationProblem:
         self._key: bytes | None = None
 
     def sliders(self, z: Array) -> Array:
+        """All six slider positions (m) with the free ones set to z."""
         s = self.fixed.copy()
         s[self.free] = z
         return s
@@ -132,10 +133,13 @@ class ConfigurationProblem:
         self._key = key
 
     def fun(self, z: Array) -> tuple[float, Array]:
+        """The cost at z and its gradient over the free sliders (1/m), for SLSQP."""
         self._evaluate(z)
         return self.cost, self.grad
 
     def constraints(self) -> list[dict]:
+        """SLSQP's constraint dicts: the equilibrium (eq) and the extension range (ineq),
+        each with its Jacobian, read from the same cached evaluation as the cost."""
         def field(name: str):
             def get(z: Array) -> Array:
                 self._evaluate(z)
