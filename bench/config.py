@@ -1,17 +1,20 @@
 """Run configuration: TOML files, `--set dotted.key=value` overrides, pydantic validation.
 
-A run's document has the sections [bench], [nodes.NAME], [plant], [procedure] and [sim]. The
-shipped default of the bench (bench/configs/NAME.toml) is the base; a user's config file is
-merged over it, then every `--set` in order. [plant] is validated by the bench's plant model,
-[procedure] by the procedure's parameter model, each [nodes.NAME] by the model of its `kind`.
+A run's document has the sections [bench], [nodes.NAME], [dut], [plant], [procedure] and [sim].
+The shipped default of the bench (bench/configs/NAME.toml) is the base; a user's config file is
+merged over it, then every `--set` in order. [dut] (the device under test as its description
+gives it: what procedures may assume) is validated by the bench's DUT model, and it fills the
+defaults of [plant] (the simulated hardware), which the bench's plant model validates; a key
+given in [plant] makes the simulated plant differ from the description. [procedure] is
+validated by the procedure's parameter model, each [nodes.NAME] by the model of its `kind`.
 Every error is one line naming the key and the value.
 """
 
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -26,7 +29,7 @@ from sim.faults import FaultKind
 
 Model = TypeVar("Model", bound=BaseModel)
 
-SECTIONS = ("bench", "nodes", "plant", "procedure", "sim")
+SECTIONS = ("bench", "nodes", "dut", "plant", "procedure", "sim")
 
 
 class ConfigError(BadInputError):
@@ -79,6 +82,14 @@ class SimSection(StrictModel):
     faults: tuple[FaultConfig, ...] = ()
 
 
+class NoDeviceDescription(StrictModel):
+    """[dut] of a bench whose device under test has nothing the procedures assume (no keys)."""
+
+
+PlantDefaults = Callable[[Any], Mapping[str, Any]]
+"""The [plant] defaults a bench derives from its validated [dut] (a document, not validated)."""
+
+
 class OpenSection(BaseModel):
     """A section nobody validates in this context (e.g. [procedure] under `bench sim`)."""
 
@@ -94,6 +105,8 @@ class RunConfig:
     plant: BaseModel
     procedure: BaseModel
     sim: SimSection
+    dut: BaseModel = field(default_factory=NoDeviceDescription)
+    """The device under test as described ([dut]): what procedures may assume."""
 
     def to_document(self) -> dict[str, Any]:
         """The effective configuration as a plain TOML-ready dict (defaults filled in)."""
@@ -101,7 +114,7 @@ class RunConfig:
             return model.model_dump(mode="json", exclude_none=True)
         return {"bench": dump(self.bench),
                 "nodes": {name: dump(node) for name, node in self.nodes.items()},
-                "plant": dump(self.plant), "procedure": dump(self.procedure),
+                "dut": dump(self.dut), "plant": dump(self.plant), "procedure": dump(self.procedure),
                 "sim": dump(self.sim)}
 
     def to_toml(self) -> str:
@@ -204,17 +217,25 @@ def validate_section(model: type[Model], data: object, prefix: str) -> Model:
 
 def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
              procedure_model: type[BaseModel],
-             node_models: Mapping[str, type[NodeSection]]) -> RunConfig:
-    """Validate a merged document into a RunConfig."""
+             node_models: Mapping[str, type[NodeSection]],
+             dut_model: type[BaseModel] = NoDeviceDescription,
+             plant_defaults: PlantDefaults | None = None) -> RunConfig:
+    """Validate a merged document into a RunConfig; [plant] over the defaults that
+    `plant_defaults` derives from the validated [dut]."""
     for key in document:
         if key not in SECTIONS:
             raise ConfigError(f"unknown key '{key}' (sections: {', '.join(SECTIONS)})")
+    dut = validate_section(dut_model, document.get("dut", {}), "dut")
+    plant = document.get("plant", {})
+    if plant_defaults is not None and isinstance(plant, Mapping):
+        plant = merge(plant_defaults(dut), plant)
     config = RunConfig(
         bench=validate_section(BenchSection, document.get("bench", {}), "bench"),
         nodes=validate_nodes(document.get("nodes", {}), node_models),
-        plant=validate_section(plant_model, document.get("plant", {}), "plant"),
+        plant=validate_section(plant_model, plant, "plant"),
         procedure=validate_section(procedure_model, document.get("procedure", {}), "procedure"),
         sim=validate_section(SimSection, document.get("sim", {}), "sim"),
+        dut=dut,
     )
     _check_faults_name_nodes(config)
     return config

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from bench.clock import Clock
 from bench.operator import Operator
 from bench.progress import ProgressBar
-from bench.run_record import MeasurementResult, RunRecord, jsonable
+from bench.run_record import MeasurementResult, NotMeasured, RunRecord, jsonable
 from bench.signal_recorder import SignalRecorder
 from procedures.base import Procedure
 
@@ -23,8 +24,9 @@ class BenchContext:
     def __init__(self, *, procedure: Procedure, params: Any, nodes: Mapping[str, Any],
                  drives: Mapping[str, Any], clock: Clock, recorder: SignalRecorder,
                  record: RunRecord, progress_bar: ProgressBar, operator: Operator,
-                 folder: Path) -> None:
+                 folder: Path, dut: Any = None) -> None:
         self.params = params
+        self.dut = dut
         self.nodes = nodes
         self.drives = drives
         self._procedure = procedure
@@ -67,13 +69,34 @@ class BenchContext:
         log.info("prompt %s answered: %s", action, answer)
         return answer
 
-    def measure(self, name: str, value: float) -> bool:
-        """Take the declared measurement `name`; returns whether it is within its limits."""
-        result = MeasurementResult.take(self._procedure.measurement(name), value)
+    def measure(self, name: str, value: float,
+                limits: tuple[float | None, float | None] | None = None) -> bool:
+        """Take the declared measurement `name`, judged by `limits` (low, high) where the
+        procedure works them out for the device at hand, else by the declared ones; returns
+        whether it is within them."""
+        declared = self._procedure.measurement(name)
+        if limits is not None:
+            declared = replace(declared, low=limits[0], high=limits[1])
+        result = MeasurementResult.take(declared, value)
         self._record.measurements[name] = result
         log.info("measurement %s = %s (%s)", name, f"{result.value:.6g} {result.unit}".strip(),
                  "pass" if result.passed else "FAIL")
         return result.passed
+
+    def not_measured(self, name: str, reason: str) -> None:
+        """Declare that measurement `name` could not be taken, and why (a sentence)."""
+        declared = self._procedure.measurement(name)
+        self._record.measurements.pop(name, None)
+        self._record.not_measured[name] = NotMeasured(declared.unit, declared.low,
+                                                      declared.high, reason)
+        log.warning("measurement %s not measured: %s", name, reason)
+
+    def fail(self, reason: str) -> None:
+        """Fail the run for `reason` (a check across measurements, or a device under test
+        that differs from its description); the measurements stay as taken."""
+        if reason not in self._record.failures:
+            self._record.failures.append(reason)
+        log.warning("check failed: %s", reason)
 
     def output_path(self, filename: str) -> Path:
         """Where the procedure writes its own data file `filename` in the run folder."""

@@ -79,12 +79,16 @@ def _truth_value(truth: object, name: str) -> float | None:
 
 def measurement_table(record: RunRecord) -> ReportTable:
     """Measurements with limits and verdicts, and the plant's truth beside them when simulated."""
-    rows = []
+    rows: list[tuple[object, ...]] = []
     for name, m in record.measurements.items():
         truth = _truth_value(record.sim_truth, name) if record.simulated else None
         error = (100.0 * (m.value - truth) / truth) if truth not in (None, 0.0) else None
         rows.append((name, m.value, m.unit, m.low, m.high,
                      "PASS" if m.passed else "FAIL", truth, error))
+    for name, missing in record.not_measured.items():
+        truth = _truth_value(record.sim_truth, name) if record.simulated else None
+        rows.append((name, None, missing.unit, missing.low, missing.high,
+                     f"not measured: {missing.reason}", truth, None))
     return ReportTable(("measurement", "value", "unit", "low", "high", "verdict",
                         "plant truth", "error %"), tuple(rows))
 
@@ -117,6 +121,9 @@ def render_report(record: RunRecord, sections: Sequence[ReportSection] = ()) -> 
              f'<span class="{outcome}">{outcome}</span></h1>']
     if record.reason:
         parts.append(f"<p>{html.escape(record.reason)}</p>")
+    if record.failures:
+        parts.append("<h2>Checks failed</h2><ul>" + "".join(
+            f"<li>{html.escape(failure)}</li>" for failure in record.failures) + "</ul>")
     parts.append(_table(summary))
     parts.append("<h2>Measurements</h2>" + _table(measurement_table(record)))
     stats = jsonable(record.cycle_stats)

@@ -45,6 +45,16 @@ class MeasurementResult:
                    declared.passed(float(value)))
 
 
+@dataclass(frozen=True)
+class NotMeasured:
+    """A declared measurement that could not be taken: its unit and limits, and why not."""
+
+    unit: str
+    low: float | None
+    high: float | None
+    reason: str
+
+
 def jsonable(value: object) -> object:
     """`value` (dataclasses, pydantic models, numpy values, mappings) as JSON-ready data.
 
@@ -86,6 +96,11 @@ class RunRecord:
     reason: str = ""
     finished_utc: str = ""
     measurements: dict[str, MeasurementResult] = field(default_factory=dict)
+    not_measured: dict[str, NotMeasured] = field(default_factory=dict)
+    """Declared measurements that could not be taken, with why (not a limit failure)."""
+    failures: list[str] = field(default_factory=list)
+    """Checks the procedure failed (two estimates that disagree, a device under test that
+    differs from its description), each a sentence."""
     fits: dict[str, object] = field(default_factory=dict)
     cycle_stats: object = None
     bus_load: dict[str, object] = field(default_factory=dict)
@@ -93,14 +108,19 @@ class RunRecord:
     sim_truth: object = None
 
     def finish(self, declared: tuple[Measurement, ...], aborted: str | None) -> Outcome:
-        """Set the outcome: ABORTED with the reason, FAIL if a limit failed or was never taken."""
-        missing = [m.name for m in declared if m.name not in self.measurements]
+        """Set the outcome: ABORTED with the reason; FAIL if a check failed, a limit failed,
+        or a measurement was not measured (with its reason) or never taken."""
+        missing = [m.name for m in declared
+                   if m.name not in self.measurements and m.name not in self.not_measured]
         failed = [name for name, m in self.measurements.items() if not m.passed]
         if aborted is not None:
             self.outcome, self.reason = Outcome.ABORTED, aborted
-        elif failed or missing:
+        elif self.failures or failed or self.not_measured or missing:
             self.outcome = Outcome.FAIL
-            self.reason = "; ".join([*(f"{n} outside its limits" for n in failed),
+            self.reason = "; ".join([*self.failures,
+                                     *(f"{n} outside its limits" for n in failed),
+                                     *(f"{n} not measured: {m.reason}"
+                                       for n, m in self.not_measured.items()),
                                      *(f"{n} not taken" for n in missing)])
         else:
             self.outcome, self.reason = Outcome.PASS, ""

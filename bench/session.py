@@ -77,7 +77,8 @@ def load_config(default_bench: str, config_file: Path | None, sets: tuple[str, .
     definition = get_bench(bench_name(user, default_bench))
     document = merge(read_toml(definition.default_config), user)
     config = validate(document, plant_model=definition.plant_model,
-                      procedure_model=procedure_model, node_models=NODE_MODELS)
+                      procedure_model=procedure_model, node_models=NODE_MODELS,
+                      dut_model=definition.dut_model, plant_defaults=definition.plant_defaults)
     return definition, config
 
 
@@ -167,6 +168,8 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
     check_required_nodes(entry.name, procedure_cls.required_nodes(config.procedure), config,
                          bench=definition.name,
                          served=definition.served_roles if bus_spec is None else {})
+    procedure = procedure_cls()
+    procedure.prepare(config.procedure, config.dut)  # e.g. a plan: refused before the bus
     simulation = None if bus_spec is not None else simulate(definition, config, request.realtime)
     started = datetime.now(UTC)
     try:
@@ -181,7 +184,6 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO
                        seed=config.sim.seed, simulated=bus_spec is None,
                        software_version=version("stiffbench"), bus=bus_spec or "in-process",
                        clock="realtime" if request.realtime else "lockstep")
-    procedure = procedure_cls()
     with run_log(folder.log), interrupts_raise():
         _Run(procedure, config, folder, record, simulation).execute(
             bus_spec, request.realtime, stdin, stderr)
@@ -244,7 +246,7 @@ class _Run:
                     else SimulatedOperator(self.sim.plant))
         progress_bar = ProgressBar(stderr, self.record.procedure)
         served = {} if self.simulation is None else self.simulation.simulation.served
-        ctx = BenchContext(procedure=self.procedure, params=config.procedure,
+        ctx = BenchContext(procedure=self.procedure, params=config.procedure, dut=config.dut,
                            nodes={**served, **nodes.drivers}, drives=nodes.drives,
                            clock=self.clock,
                            recorder=self.recorder, record=self.record,

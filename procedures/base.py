@@ -1,7 +1,8 @@
 """What a procedure is: parameters, declared measurements, steps and a guaranteed teardown.
 
 A procedure is a plain object. The runtime validates its parameters from [procedure], calls
-`run(ctx)` and then, whatever happened, `teardown(ctx)`. It sees the bench only through the
+`prepare(params, dut)` before the bus (bad input is refused there), `run(ctx)` and then,
+whatever happened, `teardown(ctx)`. It sees the bench only through the
 RunContext: drivers by node name, the cycle clock, the signal recorder, prompts, measurements.
 It never sees a plant: the runtime adds a simulated plant's truth to the results itself.
 """
@@ -65,6 +66,9 @@ class RunContext(Protocol):
 
     params: Any
     """The procedure's validated parameter model."""
+    dut: Any
+    """The device under test as its description gives it ([dut], validated by the bench's
+    model): what the procedure may assume before it measures; the device may differ."""
     nodes: Mapping[str, Driver | Tracker]
     """Every driver of the bench by node name (Epos4Drive, SliderAxis, Encoder, ...), and
     sources that are no CAN node (a tracker)."""
@@ -97,12 +101,25 @@ class RunContext(Protocol):
         """Ask the operator for `action` (e.g. "clamp_output"); returns the acknowledgement."""
         ...
 
-    def measure(self, name: str, value: float) -> bool:
-        """Take the declared measurement `name`; returns whether it is within its limits."""
+    def measure(self, name: str, value: float,
+                limits: tuple[float | None, float | None] | None = None) -> bool:
+        """Take the declared measurement `name`, judged by `limits` (low, high) where they
+        depend on the device (worked out by the procedure), else by the declared ones;
+        returns whether it is within them."""
         ...
 
     def fit(self, name: str, result: object) -> None:
         """Store a fit result (a dataclass or mapping with value and uncertainty)."""
+        ...
+
+    def not_measured(self, name: str, reason: str) -> None:
+        """Declare that measurement `name` could not be taken, and why (one sentence): the
+        run fails, saying so, which is not a limit failure."""
+        ...
+
+    def fail(self, reason: str) -> None:
+        """Fail the run for `reason` (one sentence naming an inconsistency: two estimates
+        that disagree, a device that differs from its description); measurements stay."""
         ...
 
     def output_path(self, filename: str) -> Path:
@@ -137,6 +154,11 @@ class Procedure:
         """The nodes the procedure needs with `params`, by node name; the runtime refuses a
         bench without them before a run starts (none by default)."""
         return {}
+
+    def prepare(self, params: Any, dut: Any) -> None:
+        """Work out what can be before the bus (a plan from `params` and the [dut]
+        description); raise protocols.errors.BadInputError with a sentence when the run
+        cannot be made, before any run folder exists (nothing by default)."""
 
     @classmethod
     def measurement(cls, name: str) -> Measurement:

@@ -19,7 +19,7 @@ from typing import Protocol
 import can
 from pydantic import BaseModel
 
-from bench.config import ConfigError, RunConfig
+from bench.config import ConfigError, NoDeviceDescription, PlantDefaults, RunConfig
 from procedures.base import NodeRole
 from sim.plant import Plant
 
@@ -61,8 +61,10 @@ Raises ConfigError when the config asks for what the simulated hardware does not
 
 @dataclass(frozen=True)
 class BenchDefinition:
-    """A bench: name, one-line description, [plant] model, the simulation factory and the
-    roles of the non-CAN sources its in-process simulation serves (none by default)."""
+    """A bench: name, one-line description, [plant] model, the simulation factory, the
+    roles of the non-CAN sources its in-process simulation serves (none by default), and
+    the [dut] model with the [plant] defaults it gives (docs/architecture.md, "The device
+    under test")."""
 
     name: str
     description: str
@@ -70,6 +72,10 @@ class BenchDefinition:
     build_sim: SimFactory
     served_roles: Mapping[str, NodeRole] = field(default_factory=dict)
     """Node name -> role of what `Simulation.served` holds (checked before a run)."""
+    dut_model: type[BaseModel] = NoDeviceDescription
+    """The model of [dut]: the device under test as its description gives it."""
+    plant_defaults: PlantDefaults | None = None
+    """[plant] keys that follow [dut], from the validated description (None: none)."""
 
     @property
     def default_config(self) -> Path:
