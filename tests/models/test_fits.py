@@ -25,3 +25,23 @@ def test_standard_error_matches_the_scatter_of_repeated_fits() -> None:
 def test_too_few_points() -> None:
     with pytest.raises(ValueError, match=">= 3 matching points"):
         fit_line(np.array([0.0, 1.0]), np.array([0.0, 1.0]))
+
+
+def test_correlated_residuals_widen_the_interval_to_cover_the_truth() -> None:
+    from models.fits import correlation_inflation, fit_linear
+    rng = np.random.default_rng(2)
+    assert correlation_inflation(rng.normal(size=4000)) == pytest.approx(1.0, abs=0.15)
+    x = np.linspace(0.0, 1.0, 2000)
+    design = np.column_stack([x, np.ones_like(x)])
+    covered, inflations = 0, []
+    for _ in range(200):  # AR(1) noise, phi = 0.9: variance inflation (1 + phi) / (1 - phi) = 19
+        noise = np.zeros(x.size)
+        white = rng.normal(size=x.size)
+        for i in range(1, x.size):
+            noise[i] = 0.9 * noise[i - 1] + white[i]
+        fit = fit_linear(design, 2.0 * x + 0.01 * noise)
+        low, high = fit.interval95(0)
+        covered += low <= 2.0 <= high
+        inflations.append(fit.inflation)
+    assert np.median(inflations) == pytest.approx(19.0, rel=0.3)
+    assert covered / 200 >= 0.9
