@@ -27,6 +27,7 @@ plant with the true ones. Elementwise on numpy arrays unless the docstring says 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -297,24 +298,52 @@ def eq21_motor1(p: VsaParams, link_rad: ArrayLike, th2: ArrayLike) -> Array:
 # --- limits ------------------------------------------------------------------------------
 
 
-def max_link_torque(p: VsaParams, th2: float, direction: int = 1) -> float:
+def _held_margin(p: VsaParams, th2: float, direction: int, tau: float, motor2: bool,
+                 spring_torque_limit_nm: float) -> float:
+    """Smallest remaining margin (relative, > 0: held) at the load direction * tau (N m) and
+    preset th2 (rad): of motor 2 (when `motor2`) and of both springs against their rating."""
+    try:
+        eq = equilibrium(p, 0.0, th2, direction * tau)
+    except ValueError:
+        return -1.0
+    springs = 1.0 - max(abs(float(p.spring1.torque(eq.c_rad))),
+                        abs(float(p.spring2.torque(eq.f2_rad)))) / spring_torque_limit_nm
+    if not motor2:
+        return springs
+    return min(springs, 1.0 - abs(float(eq.motor_torques_nm[1])) / p.motor2.max_torque_nm)
+
+
+def _first_loss(margin: Callable[[float], float], upper: float, samples: int = 200) -> float:
+    """The smallest tau in [0, upper] where `margin(tau)` first drops below 0, else upper."""
+    grid = np.linspace(0.0, upper, samples + 1)
+    for low, high in itertools.pairwise(grid):
+        if margin(high) < 0.0:
+            return brentq(margin, low, high, xtol=1e-9)
+    return upper
+
+
+def max_link_torque(p: VsaParams, th2: float, direction: int = 1,
+                    spring_torque_limit_nm: float = math.inf) -> float:
     """Largest |tau_ext| (N m) held at preset th2 (rad) with the load sign `direction`; scalar.
 
-    Motor 1 holds tau_ext / (stage (N + 1)), motor 2 the preload tau_s2 / (stage (N + 1)); the
-    torque ends where the first of them reaches its `max_torque_nm` (static: no friction).
+    Motor 1 holds tau_ext / (stage (N + 1)), motor 2 the preload tau_s2 / (stage (N + 1));
+    the torque ends where the first of them reaches its `max_torque_nm` (static: no friction)
+    or a spring its rating `spring_torque_limit_nm` (N m), or the springs their travel.
     """
-    gear = p.motor_to_link_ratio
-    limit1 = gear * p.motor1.max_torque_nm
+    def margin(tau: float) -> float:
+        return _held_margin(p, th2, direction, tau, True, spring_torque_limit_nm)
 
-    def motor2_margin(tau: float) -> float:
-        held = float(equilibrium(p, 0.0, th2, direction * tau).motor_torques_nm[1])
-        return p.motor2.max_torque_nm - abs(held)
+    if margin(0.0) < 0.0:
+        raise ValueError(f"motor 2 or the springs cannot hold preset {th2} rad")
+    return _first_loss(margin, p.motor_to_link_ratio * p.motor1.max_torque_nm)
 
-    if motor2_margin(0.0) < 0.0:
-        raise ValueError(f"motor 2 cannot hold preset {th2} rad")
-    if motor2_margin(limit1) >= 0.0:
-        return limit1
-    return brentq(motor2_margin, 0.0, limit1, xtol=1e-9)
+
+def rated_link_torque(p: VsaParams, th2: float, direction: int,
+                      spring_torque_limit_nm: float, upper_nm: float) -> float:
+    """Largest |tau_ext| (N m, up to `upper_nm`) at preset th2 (rad) with the load sign
+    `direction` before a spring reaches `spring_torque_limit_nm` (N m); scalar."""
+    return _first_loss(lambda tau: _held_margin(p, th2, direction, tau, False,
+                                                spring_torque_limit_nm), upper_nm)
 
 
 def motor_shaft_torque(motor: MotorParams, command_nm: float, speed_rad_s: float) -> float:
@@ -410,22 +439,24 @@ class Datasheet:
         return {name: getattr(self, name) for name in DATASHEET_UNITS}
 
 
-def datasheet(p: VsaParams) -> Datasheet:
-    """Table I of `p`, every figure from the model.
+def datasheet(p: VsaParams, spring_torque_limit_nm: float = math.inf) -> Datasheet:
+    """Table I of `p`, every figure from the model, the springs rated `spring_torque_limit_nm`.
 
-    tau_max: the smaller of `max_link_torque` in both directions at preset_max; sigma_max: link
-    stiffness there under tau_ext = -tau_max (motor 1 pushing positive against a clamp);
-    sigma_max_unloaded / sigma_min_unloaded: unloaded at presets preset_max and 0;
-    settling_time: T_sigma of `preset_transfer_time` from preset_max to 0; stiffness_velocity:
-    their stiffness difference over T_sigma; omega_max: `link_speed_max`.
+    tau_max: the smaller of `max_link_torque` in both directions at preset_max (the torque
+    the actuator holds both ways at maximum activation); sigma_max: the larger of the link
+    stiffnesses at the two directions' maximum torques there (the stiffness reached at
+    maximum motor activation, paper Sec. II); sigma_max_unloaded / sigma_min_unloaded:
+    unloaded at presets preset_max and 0; settling_time: T_sigma of `preset_transfer_time`
+    from preset_max to 0; stiffness_velocity: their stiffness difference over T_sigma;
+    omega_max: `link_speed_max`.
     """
     top = p.preset_max_rad
-    tau_max = min(max_link_torque(p, top, 1), max_link_torque(p, top, -1))
+    plateaus = {sign: max_link_torque(p, top, sign, spring_torque_limit_nm) for sign in (1, -1)}
     sigma_top, sigma_bottom = stiffness_at(p, [top, 0.0])
     settling = preset_transfer_time(p, top, 0.0)
     return Datasheet(
-        tau_max=tau_max,
-        sigma_max=float(stiffness_at(p, top, -tau_max)),
+        tau_max=min(plateaus.values()),
+        sigma_max=max(float(stiffness_at(p, top, sign * tau)) for sign, tau in plateaus.items()),
         sigma_max_unloaded=float(sigma_top),
         sigma_min_unloaded=float(sigma_bottom),
         stiffness_velocity=float(sigma_top - sigma_bottom) / settling,

@@ -11,13 +11,13 @@ limit.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Self
-
-from pydantic import model_validator
 
 from procedures.base import Measurement, NodeRole, Procedure, RunContext
 from procedures.reporting import ReportSection
 from procedures.vsa.actuator import VSA_NODES
+from procedures.vsa.dut import VsaDutDescription
+from procedures.vsa.dut_check import DutMismatchError
+from procedures.vsa.mismatch import end_on_mismatch
 from procedures.vsa.report_settling import settling_sections
 from procedures.vsa.settling import (
     SettlingResult,
@@ -25,7 +25,7 @@ from procedures.vsa.settling import (
     probed_unloaded,
     run_settling,
 )
-from procedures.vsa.setup import ActuatorParameters, start_actuator
+from procedures.vsa.setup import ActuatorParameters, VsaSetup, setup_of, start_actuator
 
 SETTLING_MEASUREMENTS = (
     Measurement("settling_time", "s",
@@ -39,12 +39,7 @@ SETTLING_MEASUREMENTS = (
 
 
 class StiffnessSettlingParameters(ActuatorParameters, SettlingSchedule):
-    """The actuator and test load (ActuatorParameters) and the schedule (SettlingSchedule)."""
-
-    @model_validator(mode="after")
-    def _probe_within_load(self) -> Self:
-        self.check_within_load(self.probe_torque_nm, "probe_torque_nm")
-        return self
+    """The loop and analysis (ActuatorParameters) and the schedule (SettlingSchedule)."""
 
 
 def measure_settling(ctx: RunContext, result: SettlingResult) -> None:
@@ -79,15 +74,28 @@ class StiffnessSettling(Procedure):
     def __init__(self) -> None:
         self.result: SettlingResult | None = None
 
+    def prepare(self, params: StiffnessSettlingParameters, dut: VsaDutDescription) -> None:
+        """The probe amplitudes within the described test load."""
+        setup = VsaSetup(dut, params)
+        setup.check_within_load(params.probe_torque_nm, "probe_torque_nm")
+        setup.check_within_load(params.load_check_torque_nm, "load_check_torque_nm")
+
     def run(self, ctx: RunContext) -> None:
         """Probes, symmetric runs, park (see the module docstring)."""
         p: StiffnessSettlingParameters = ctx.params
-        actuator = start_actuator(ctx, p)
-        record = run_settling(ctx, actuator, p, p, probe_stiffness=True, progress=(0.0, 0.9))
-        actuator.park(p.preset_pace_rad_s, p.preset_move_min_s)
+        setup = setup_of(ctx)
+        actuator = start_actuator(ctx, setup)
+        try:
+            record = run_settling(ctx, actuator, setup, p, probe_stiffness=True,
+                                  progress=(0.0, 0.9))
+            actuator.park(p.preset_pace_rad_s, p.preset_move_min_s)
+        except DutMismatchError as mismatch:
+            end_on_mismatch(ctx, self, actuator, mismatch, p.preset_pace_rad_s,
+                            p.preset_move_min_s)
+            return
         actuator.disable()
         ctx.progress(0.95, "analysis")
-        fit, unloaded = probed_unloaded(list(record.probes), p, ctx.cycle_period_s)
+        fit, unloaded = probed_unloaded(list(record.probes), setup, ctx.cycle_period_s)
         self.result = record.result(unloaded, f"probes of ±{p.probe_torque_nm:g} N m", fit)
         ctx.fit("probe_spring_model", fit)
         ctx.measure("sigma_max_unloaded", self.result.sigma_max_unloaded)

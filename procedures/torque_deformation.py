@@ -3,22 +3,25 @@ stiffness preset, the spring-model fit and the preset repeatability (paper Fig. 
 
 Schedule and analysis: procedures.vsa.deformation. The stiffness at zero load of the rated
 preset and of preset 0 are the datasheet's sigma_max_unloaded and sigma_min_unloaded.
-Repeatability limits are the paper's (Sec. V-B: max below 1 %, mean 0.05 %).
+Repeatability limits are the paper's (Sec. V-B: max below 1 %, mean 0.05 %), or what the
+motor's encoder and loop resolve where the rated preset range makes those finer
+(procedures.vsa.deformation).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Self
-
-from pydantic import model_validator
 
 from procedures.base import Measurement, NodeRole, Procedure, RunContext
 from procedures.reporting import ReportSection
 from procedures.vsa.actuator import VSA_NODES
+from procedures.vsa.consistency import fit_against_local
 from procedures.vsa.deformation import DeformationResult, SweepSchedule, analyse, run_schedule
+from procedures.vsa.dut import VsaDutDescription
+from procedures.vsa.dut_check import DutMismatchError
+from procedures.vsa.mismatch import end_on_mismatch
 from procedures.vsa.report_deformation import deformation_sections
-from procedures.vsa.setup import ActuatorParameters, start_actuator
+from procedures.vsa.setup import ActuatorParameters, VsaSetup, setup_of, start_actuator
 
 DEFORMATION_MEASUREMENTS = (
     Measurement("sigma_max_unloaded", "N m/rad",
@@ -26,9 +29,11 @@ DEFORMATION_MEASUREMENTS = (
     Measurement("sigma_min_unloaded", "N m/rad",
                 description="stiffness at zero load, preset 0 (fitted spring model)"),
     Measurement("preset_max_relative_error", "", high=0.01,
-                description="largest |q2 - preset| / rated preset during the sweeps"),
+                description="largest |q2 - preset| / rated preset during the sweeps (limit: "
+                            "1 %, or 20 motor-2 increments where that is coarser)"),
     Measurement("preset_mean_relative_error", "", high=0.0005,
-                description="mean |q2 - preset| / rated preset during the sweeps"),
+                description="mean |q2 - preset| / rated preset during the sweeps (limit: "
+                            "0.05 %, or 4 motor-2 increments where that is coarser)"),
     Measurement("spring_fit_rms_nm", "N m", high=0.05,
                 description="residual RMS of the spring-model fit (filtered link balance)"),
 )
@@ -36,20 +41,17 @@ DEFORMATION_MEASUREMENTS = (
 
 
 class TorqueDeformationParameters(ActuatorParameters, SweepSchedule):
-    """The actuator and test load (ActuatorParameters) and the schedule (SweepSchedule)."""
-
-    @model_validator(mode="after")
-    def _amplitude_within_load(self) -> Self:
-        self.check_within_load(self.torque_amplitude_nm, "torque_amplitude_nm")
-        return self
+    """The loop and analysis (ActuatorParameters) and the schedule (SweepSchedule)."""
 
 
-def measure_deformation(ctx: RunContext, result: DeformationResult) -> None:
-    """Take the torque-deformation measurements and store the spring fit."""
+def measure_deformation(ctx: RunContext, result: DeformationResult, tolerance: float) -> None:
+    """Take the torque-deformation measurements and store the spring fit; fail the run where
+    the fitted model and the model-free local fits disagree beyond `tolerance` (relative)."""
     ctx.measure("sigma_max_unloaded", result.at(result.preset_max_rad).unloaded_nm_per_rad)
     ctx.measure("sigma_min_unloaded", result.at(0.0).unloaded_nm_per_rad)
-    ctx.measure("preset_max_relative_error", result.repeatability.max_relative_error)
-    ctx.measure("preset_mean_relative_error", result.repeatability.mean_relative_error)
+    rep = result.repeatability
+    ctx.measure("preset_max_relative_error", rep.max_relative_error, (None, rep.limits[0]))
+    ctx.measure("preset_mean_relative_error", rep.mean_relative_error, (None, rep.limits[1]))
     ctx.measure("spring_fit_rms_nm", result.fit.residual_rms_nm)
     ctx.fit("spring_model", result.fit)
     ctx.fit("preset_repeatability", result.repeatability)
@@ -57,6 +59,9 @@ def measure_deformation(ctx: RunContext, result: DeformationResult) -> None:
         f"{p.preset_rad:.6g}": {"fitted_nm_per_rad": p.unloaded_nm_per_rad,
                                 "fitted_ci95_nm_per_rad": p.unloaded_ci95_nm_per_rad,
                                 "local_fit": p.local} for p in result.presets})
+    disagreement = fit_against_local(result.presets, tolerance)
+    if disagreement is not None:
+        ctx.fail(disagreement)
 
 
 class TorqueDeformation(Procedure):
@@ -73,16 +78,27 @@ class TorqueDeformation(Procedure):
     def __init__(self) -> None:
         self.result: DeformationResult | None = None
 
+    def prepare(self, params: TorqueDeformationParameters, dut: VsaDutDescription) -> None:
+        """The sweep amplitude within the described test load."""
+        VsaSetup(dut, params).check_within_load(params.torque_amplitude_nm,
+                                                "torque_amplitude_nm")
+
     def run(self, ctx: RunContext) -> None:
         """Schedule, park, analysis (see the module docstring)."""
         p: TorqueDeformationParameters = ctx.params
-        actuator = start_actuator(ctx, p)
-        sweeps = run_schedule(ctx, actuator, p, p, progress=(0.0, 0.9))
-        actuator.park(p.preset_pace_rad_s, p.preset_move_min_s)
+        setup = setup_of(ctx)
+        actuator = start_actuator(ctx, setup)
+        try:
+            sweeps = run_schedule(ctx, actuator, setup, p, progress=(0.0, 0.9))
+            actuator.park(p.preset_pace_rad_s, p.preset_move_min_s)
+        except DutMismatchError as mismatch:
+            end_on_mismatch(ctx, self, actuator, mismatch, p.preset_pace_rad_s,
+                            p.preset_move_min_s)
+            return
         actuator.disable()
         ctx.progress(0.95, "analysis")
-        self.result = analyse(sweeps, p, p, ctx.cycle_period_s)
-        measure_deformation(ctx, self.result)
+        self.result = analyse(sweeps, setup, p, ctx.cycle_period_s)
+        measure_deformation(ctx, self.result, p.estimate_tolerance)
         ctx.progress(1.0, "done")
 
     def report_sections(self) -> tuple[ReportSection, ...]:

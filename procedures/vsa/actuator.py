@@ -14,6 +14,7 @@ Every cycle records the signals below (SI); `phase` numbers the step a procedure
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 
@@ -22,6 +23,12 @@ from drivers.errors import SafetyLimitError
 from drivers.force_sensor import ForceSensor
 from models import vsa
 from procedures.base import NodeRole, RunContext, require_node
+from procedures.vsa.dut_check import (
+    DutMismatchError,
+    SpringMonitor,
+    link_excursion_mismatch,
+    spring_mismatch,
+)
 from procedures.vsa.paths import Plan, link_plan, preset_plan
 from procedures.vsa.position_loop import PositionPid, design_pid
 from protocols.cia402 import Mode
@@ -33,6 +40,8 @@ VSA_NODES: Mapping[str, NodeRole] = {MOTOR1: NodeRole.DRIVE, MOTOR2: NodeRole.DR
 TRACE_COLUMNS = ("time_s", "th1_rad", "th2_rad", "link_rad", "clamp_torque_nm",
                  "motor1_torque_nm", "motor2_torque_nm")
 """Columns of a `capture()` trace (s, rad, rad, rad, N m, N m, N m; torques commanded)."""
+MONITOR_STRIKES = 3
+"""Cycles in a row a mismatch must show before a watched plan stops."""
 
 
 class Phase(enum.IntEnum):
@@ -48,19 +57,30 @@ class Phase(enum.IntEnum):
     PARK = 7
 
 
+MONITORED = frozenset({Phase.PRESET_MOVE, Phase.PARK})
+"""Phases whose plans the spring monitor watches (procedures.vsa.dut_check): the preset
+moves, which preload the springs; the plan holds the unloaded link at 0 rad there."""
+
+
 class VsaActuator:
     """Both motors under the position loop, the link encoder and the clamp sensor.
 
-    model: the nominal actuator (gear ratios, springs) used for the loop design and for
-    planning; link_inertia_kg_m2: nominal link inertia (bar and test mass) the motor-1 loop
+    model: the described actuator (gear ratios, springs) used for the loop design and for
+    planning; link_inertia_kg_m2: described link inertia (bar and test mass) the motor-1 loop
     is designed with; bandwidth_hz: position-loop crossover; link_limit_rad: the largest
-    |link angle| allowed (rad).
+    |link angle| allowed (rad); monitor: the check of motor 2 against the described springs
+    in preset moves, and preset_link_band_rad the largest |link angle| a preset
+    move may show (None: not watched).
     """
 
     def __init__(self, ctx: RunContext, model: vsa.VsaParams, link_inertia_kg_m2: float,
-                 bandwidth_hz: float, link_limit_rad: float) -> None:
+                 bandwidth_hz: float, link_limit_rad: float,
+                 monitor: SpringMonitor | None = None,
+                 preset_link_band_rad: float = math.inf) -> None:
         self.ctx = ctx
         self.model = model
+        self.monitor = monitor
+        self.preset_link_band_rad = preset_link_band_rad
         self.stage = model.stage_ratio
         self.drives = (ctx.drives[MOTOR1], ctx.drives[MOTOR2])
         self.encoder = require_node(ctx, OUTPUT, Encoder, "output encoder")
@@ -180,23 +200,51 @@ class VsaActuator:
         finally:
             self._trace = None
 
-    def follow(self, plan: Plan, phase: Phase) -> None:
+    def follow(self, plan: Plan, phase: Phase, watch: bool = True) -> None:
         """Track a plan's references and feed-forward, one sample a cycle; afterwards hold
-        its last references with its last feed-forward."""
+        its last references with its last feed-forward. In the MONITORED phases (unless not
+        `watch`) a mismatch with the described actuator stops the plan and goes back along
+        it to its start: DutMismatchError."""
         self.phase = phase
-        for th1, th2, (ff1, ff2) in zip(plan.th1_rad.tolist(), plan.th2_rad.tolist(),
-                                        plan.feedforward_nm.tolist(), strict=True):
+        watched = watch and self.monitor is not None and phase in MONITORED
+        strikes = 0
+        for k, (th1, th2, (ff1, ff2)) in enumerate(zip(
+                plan.th1_rad.tolist(), plan.th2_rad.tolist(), plan.feedforward_nm.tolist(),
+                strict=True)):
             self.set_reference(th1, th2, (ff1, ff2))
             self.cycle()
+            if watched:
+                mismatch = self._mismatch(plan, k, phase)
+                strikes = strikes + 1 if mismatch is not None else 0
+                if mismatch is not None and strikes >= MONITOR_STRIKES:
+                    self.follow(plan.back_from(k), phase, watch=False)
+                    self.wait(0.1, phase)
+                    raise mismatch
+
+    def _mismatch(self, plan: Plan, k: int, phase: Phase) -> DutMismatchError | None:
+        """The mismatch seen at sample k of a watched plan, if any."""
+        assert self.monitor is not None
+        what = f"moving the preset towards {plan.th2_rad[-1]:.4g} rad"
+        link = self.link_rad
+        if abs(link) > self.preset_link_band_rad:
+            return link_excursion_mismatch(what, link, self.preset_link_band_rad)
+        th2 = self.th2_rad
+        needed = self.monitor.needed_nm(self.th1_rad, th2, link)
+        torque = self._torque_nm[1]
+        if self.monitor.excess_nm(torque, float(plan.inertial_nm[k, 1]), needed) > 0.0:
+            return spring_mismatch(what, th2, torque, needed, self.monitor.kind)
+        return None
 
     def move_preset(self, th2_rad: float, pace_rad_s: float, min_s: float,
-                    phase: Phase = Phase.PRESET_MOVE) -> None:
+                    phase: Phase = Phase.PRESET_MOVE, watch: bool = True) -> None:
         """Move the preset from its reference to th2 (rad) at the mean pace (rad/s), taking
-        at least `min_s` (s), motor 1 holding the unloaded link at 0 (exact eq. 21)."""
+        at least `min_s` (s), motor 1 holding the unloaded link at 0 (exact eq. 21); under
+        the spring monitor unless not `watch` (a move that starts from an open-loop transfer,
+        whose hand-over transient the monitor would take for a mismatch)."""
         start = self.references_rad[1]
         duration = max(min_s, abs(th2_rad - start) / pace_rad_s)
         self.follow(preset_plan(self.model, start, th2_rad, duration, self.ctx.cycle_period_s),
-                    phase)
+                    phase, watch)
 
     def move_link(self, link_rad: float, duration_s: float, load: vsa.LinkLoad,
                   mass_hung: bool, phase: Phase = Phase.HOLD) -> None:

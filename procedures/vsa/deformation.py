@@ -4,22 +4,29 @@ Schedule: with the test mass hung, the preset list (fractions of the rated prese
 `approaches` times, ascending and descending in turn, so every preset is approached from both
 sides; at each visit motor 2 moves to the preset (motor 1 compensating, link held at 0),
 settles, and motor 1 runs one quasi-static torque cycle (procedures.vsa.paths.sweep_plan).
+The first sweep, at preset 0, checks the gravity moment against the described test load before
+any preset is preloaded; preset moves and sweeps run under the spring monitor
+(procedures.vsa.dut_check).
 
 Analysis: every sweep is filtered (procedures.vsa.dynamics); the deflection is the link angle
-from the output encoder minus the nominal model's exact unloaded link angle at the measured
+from the output encoder minus the described model's exact unloaded link angle at the measured
 motor angles, the torque the known load's (gravity less inertia, filtered). Over all presets
 the spring model is fitted (procedures.vsa.spring_fit). Per preset, the stiffness at zero
 load and the stiffness-vs-torque curve are the fitted model's (with 95 % intervals by the
-delta method): the model is evaluated on the raw samples inside the filter, so the fit is
-unbiased however steeply the stiffness changes, whereas a local fit of the filtered torque
-against the filtered deflection (procedures.vsa.stiffness, shown beside it as the model-free
-cross-check) is smeared where the stiffness changes within a filter width along the motion
-(the sinh element near zero load). Preset repeatability: the largest and the mean
-|q2 - preset| over every sample of every sweep, relative to the rated preset.
+delta method); beside them, as the model-free cross-check (procedures.vsa.consistency), local
+polynomial fits (procedures.vsa.stiffness), within a torque window that at zero load is
+narrowed to where the fitted stiffness changes by at most a quarter (`local_window`: the sinh
+element at preset 0 doubles its stiffness within a few hundredths of a N m). Both evaluate
+their curve on the raw samples inside the filter, so neither is smeared where the stiffness
+changes steeply. Preset repeatability: the largest and the mean |q2 - preset| over every sample
+of every sweep, relative to the rated preset, judged by the paper's limits (1 %, 0.05 %) or,
+where those are finer than the hardware resolves, by `preset_error_floor_increments` of motor
+2 (the increment learned from the recorded q2).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,8 +37,9 @@ from models import vsa
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import Phase, VsaActuator
 from procedures.vsa.dynamics import FilteredSweep, filter_sweep
+from procedures.vsa.mismatch import check_gravity_moment
 from procedures.vsa.paths import sweep_plan
-from procedures.vsa.setup import ActuatorParameters
+from procedures.vsa.setup import VsaSetup
 from procedures.vsa.spring_fit import SpringFit, fit_sweeps
 from procedures.vsa.stiffness import LocalStiffness, local_stiffness, stiffness_curve
 
@@ -58,6 +66,11 @@ class SweepSchedule(ProcedureParameters):
     """Torque window of the model-free local fit at zero load (cross-check)."""
     curve_window_nm: float = Field(0.4, gt=0.0, le=5.0)
     """Torque window of the model-free local fits along each stiffness curve."""
+    preset_error_floor_increments: tuple[float, float] = (20.0, 4.0)
+    """(max, mean) |q2 - preset| in motor-2 increments below which no repeatability limit
+    goes: the paper's relative limits, on a small rated preset, ask for less than the motor's
+    encoder and its loop resolve (1 % and 0.05 % of the sinh element's 1.05 rad are 44 and 2.2
+    increments; the loop holds about 14 and 1.6 under the sweeps' load changes)."""
 
     @field_validator("preset_fractions")
     @classmethod
@@ -87,11 +100,11 @@ class Sweep:
     trace: np.ndarray
 
 
-def run_sweep(actuator: VsaActuator, params: ActuatorParameters, preset_rad: float,
+def run_sweep(actuator: VsaActuator, setup: VsaSetup, preset_rad: float,
               amplitude_nm: float, motor_pace_rad_s: float, link_pace_rad_s: float
               ) -> np.ndarray:
     """One torque cycle at the preset (rad) the actuator holds; returns its trace."""
-    plan = sweep_plan(actuator.model, params.link_load().load, preset_rad, amplitude_nm,
+    plan = sweep_plan(actuator.model, setup.link_load().load, preset_rad, amplitude_nm,
                       motor_pace_rad_s, link_pace_rad_s, actuator.ctx.cycle_period_s)
     with actuator.capture() as trace:
         actuator.follow(plan, Phase.SWEEP)
@@ -110,16 +123,16 @@ class PresetVisit:
     motor_pace_rad_s: float
     link_pace_rad_s: float
 
-    def sweep(self, actuator: VsaActuator, params: ActuatorParameters, preset_rad: float,
+    def sweep(self, actuator: VsaActuator, setup: VsaSetup, preset_rad: float,
               visit: int) -> Sweep:
         """Move to `preset_rad`, settle, run one torque cycle; the sweep as visit `visit`."""
         actuator.move_preset(preset_rad, self.preset_pace_rad_s, self.preset_move_min_s)
         actuator.wait(self.settle_s)
-        return Sweep(preset_rad, visit, run_sweep(actuator, params, preset_rad, self.amplitude_nm,
+        return Sweep(preset_rad, visit, run_sweep(actuator, setup, preset_rad, self.amplitude_nm,
                                                   self.motor_pace_rad_s, self.link_pace_rad_s))
 
 
-def run_schedule(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
+def run_schedule(ctx: RunContext, actuator: VsaActuator, setup: VsaSetup,
                  schedule: SweepSchedule, progress: tuple[float, float] = (0.0, 1.0)
                  ) -> list[Sweep]:
     """Run the schedule (module docstring); progress spans the fractions `progress`."""
@@ -132,19 +145,21 @@ def run_schedule(ctx: RunContext, actuator: VsaActuator, params: ActuatorParamet
         low, high = progress
         ctx.progress(low + (high - low) * n / len(visits),
                      f"torque-deformation at q2 = {preset:.4g} rad ({n + 1}/{len(visits)})")
-        sweeps.append(visit.sweep(actuator, params, preset, n))
+        sweeps.append(visit.sweep(actuator, setup, preset, n))
+        if n == 0:  # preset 0, where nothing is preloaded yet: is the load the described one?
+            check_gravity_moment(ctx, setup, sweeps[0].trace)
     return sweeps
 
 
 @dataclass(frozen=True)
 class PresetResult:
     """One preset's analysis (N m/rad): the fitted model's zero-load stiffness and its 95 %
-    half interval, the local fit's, both stiffness curves over `curve_torque_nm` (N m), and
-    the filtered sweeps."""
+    interval (low, high), the local fit's, both stiffness curves over `curve_torque_nm`
+    (N m), and the filtered sweeps."""
 
     preset_rad: float
     unloaded_nm_per_rad: float
-    unloaded_ci95_nm_per_rad: float
+    unloaded_ci95_nm_per_rad: tuple[float, float]
     local: LocalStiffness
     curve_torque_nm: np.ndarray
     curve_fitted_nm_per_rad: np.ndarray
@@ -154,11 +169,16 @@ class PresetResult:
 
 @dataclass(frozen=True)
 class Repeatability:
-    """Preset repeatability: max and mean |q2 - preset| / rated preset over all samples."""
+    """Preset repeatability: max and mean |q2 - preset| / rated preset over all samples, the
+    motor-2 increment as th2 (rad, the resolution its encoder reports) and the limits (max,
+    mean, relative) that judge them: the paper's, but never finer than `floor_increments`
+    (max, mean) increments of motor 2."""
 
     max_relative_error: float
     mean_relative_error: float
     samples: int
+    increment_rad: float
+    limits: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -181,22 +201,62 @@ class DeformationResult:
         return min(self.presets, key=lambda p: abs(p.preset_rad - preset_rad))
 
 
-def repeatability(sweeps: Sequence[Sweep], preset_max_rad: float) -> Repeatability:
-    """|q2 - preset| relative to the rated preset over every sample of every sweep."""
+PAPER_REPEATABILITY = (0.01, 0.0005)
+"""The paper's preset repeatability (Sec. V-B): max below 1 %, mean 0.05 % of the range."""
+
+
+def resolution(values: np.ndarray) -> float:
+    """The smallest step between distinct recorded values (their unit): the resolution of a
+    quantised measurement, learned from what it reported (NaN with fewer than two values)."""
+    distinct = np.unique(np.round(np.asarray(values, dtype=float), 12))
+    steps = np.diff(distinct)
+    steps = steps[steps > 1e-12]
+    return float(steps.min()) if steps.size else math.nan
+
+
+def repeatability(sweeps: Sequence[Sweep], preset_max_rad: float,
+                  floor_increments: tuple[float, float]) -> Repeatability:
+    """|q2 - preset| relative to the rated preset over every sample of every sweep, judged by
+    the paper's limits or `floor_increments` (max, mean) of motor 2, whichever is coarser."""
+    q2 = np.concatenate([s.trace[:, 2] for s in sweeps])
     errors = np.concatenate([np.abs(s.trace[:, 2] - s.preset_rad) for s in sweeps])
     errors /= preset_max_rad
-    return Repeatability(float(errors.max()), float(errors.mean()), int(errors.size))
+    increment = resolution(q2)
+    limits = tuple(max(paper, floor * increment / preset_max_rad) if math.isfinite(increment)
+                   else paper for paper, floor in zip(PAPER_REPEATABILITY, floor_increments,
+                                                      strict=True))
+    return Repeatability(float(errors.max()), float(errors.mean()), int(errors.size),
+                         increment, (limits[0], limits[1]))
 
 
-def analyse(sweeps: Sequence[Sweep], params: ActuatorParameters, schedule: SweepSchedule,
+LOCAL_STIFFNESS_CHANGE = 0.25
+"""Largest relative change of the fitted stiffness within the zero-load local fit's window:
+a cubic represents the torque-deflection curve there (the sinh element at preset 0 doubles
+its stiffness within a few hundredths of a N m)."""
+
+
+def local_window(model: vsa.VsaParams, preset_rad: float, widest_nm: float) -> float:
+    """The torque window (N m, at most `widest_nm`) of the zero-load local fit at the preset
+    (rad) within which the model's stiffness stays within LOCAL_STIFFNESS_CHANGE of its
+    zero-load value."""
+    torques = np.linspace(0.0, widest_nm, 101)[1:]
+    with np.errstate(invalid="ignore", over="ignore"):
+        change = np.maximum(*(np.abs(vsa.stiffness_at(model, preset_rad, sign * torques)
+                                     / vsa.stiffness_at(model, preset_rad) - 1.0)
+                              for sign in (1.0, -1.0)))
+    beyond = np.flatnonzero(~(change <= LOCAL_STIFFNESS_CHANGE))
+    return widest_nm if not beyond.size else float(torques[max(beyond[0] - 1, 0)])
+
+
+def analyse(sweeps: Sequence[Sweep], setup: VsaSetup, schedule: SweepSchedule,
             cycle_period_s: float) -> DeformationResult:
     """Filter, fit and evaluate the recorded sweeps (module docstring)."""
-    filt = params.analysis_filter(cycle_period_s)
-    nominal, load = params.nominal(), params.link_load()
+    filt = setup.analysis_filter(cycle_period_s)
+    nominal, load = setup.nominal(), setup.link_load()
     filtered = [filter_sweep(filt, load, nominal, s.preset_rad, s.trace[:, 1], s.trace[:, 2],
                              s.trace[:, 3]) for s in sweeps]
-    stride = max(1, round(params.filter_width_s / cycle_period_s))
-    fit = fit_sweeps(filtered, filt, nominal, params.spring_kind, stride)
+    stride = max(1, round(setup.filter_width_s / cycle_period_s))
+    fit = fit_sweeps(filtered, filt, nominal, setup.spring_kind, stride, setup.load_uncertainty)
     fitted = fit.model(nominal)
     amplitude = schedule.torque_amplitude_nm
     torques = np.linspace(-amplitude, amplitude, CURVE_POINTS)
@@ -208,9 +268,11 @@ def analyse(sweeps: Sequence[Sweep], params: ActuatorParameters, schedule: Sweep
             return float(vsa.stiffness_at(model, preset_rad))
 
         unloaded, ci95 = fit.propagate(nominal, unloaded_stiffness)
+        window = local_window(fitted, preset, schedule.zero_window_nm)
         presets.append(PresetResult(
-            preset, unloaded, ci95, local_stiffness(own, 0.0, schedule.zero_window_nm),
+            preset, unloaded, ci95, local_stiffness(own, filt, 0.0, window),
             torques, vsa.stiffness_at(fitted, preset, torques),
-            stiffness_curve(own, torques, schedule.curve_window_nm), own))
-    return DeformationResult(tuple(presets), fit, repeatability(sweeps, nominal.preset_max_rad),
-                             nominal)
+            stiffness_curve(own, filt, torques, schedule.curve_window_nm), own))
+    return DeformationResult(tuple(presets), fit,
+                             repeatability(sweeps, nominal.preset_max_rad,
+                                           schedule.preset_error_floor_increments), nominal)

@@ -84,9 +84,10 @@ class LinkLoadModel:
 class FilteredSweep:
     """One recorded sweep at preset `preset_rad`, raw and filtered (SI).
 
-    th1_rad, th2_rad, link_rad: raw samples (for the spring model inside L); the rest are
-    aligned filtered series: link_rate_rad_s = L(q'), known_torque_nm = L(G) - J L(q''),
-    deflection_rad = L(q - q0) with q0 the nominal model's exact unloaded link angle.
+    th1_rad, th2_rad, link_rad: raw samples (for the spring model inside L), and
+    raw_deflection_rad = q - q0 with q0 the described model's exact unloaded link angle; the
+    rest are aligned filtered series: link_rate_rad_s = L(q'), known_torque_nm = L(G) - J
+    L(q''), deflection_rad = L(q - q0).
     """
 
     preset_rad: float
@@ -96,6 +97,7 @@ class FilteredSweep:
     link_rate_rad_s: np.ndarray
     known_torque_nm: np.ndarray
     deflection_rad: np.ndarray
+    raw_deflection_rad: np.ndarray
 
 
 def filter_sweep(filt: GaussianFilter, link_load: LinkLoadModel, nominal: vsa.VsaParams,
@@ -104,6 +106,6 @@ def filter_sweep(filt: GaussianFilter, link_load: LinkLoadModel, nominal: vsa.Vs
     """The filtered torque balance of one sweep (module docstring); angles in rad."""
     gravity = vsa.gravity_torque(link_load.load, link_rad, link_load.mass_hung)
     known = filt.smooth(gravity) - link_load.inertia_kg_m2 * filt.acceleration(link_rad)
-    unloaded = vsa.unloaded_link_angle(nominal, th1_rad, th2_rad)
+    deflection = link_rad - vsa.unloaded_link_angle(nominal, th1_rad, th2_rad)
     return FilteredSweep(preset_rad, th1_rad, th2_rad, link_rad, filt.rate(link_rad), known,
-                         filt.smooth(link_rad - unloaded))
+                         filt.smooth(deflection), deflection)

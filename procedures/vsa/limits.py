@@ -1,44 +1,60 @@
 """Torque and speed limits of the VSA-HD (paper Table I: tau_M, sigma_M, omega).
 
 Maximum torque (output clamped with the bar hanging, q = 0, at the rated preset): motor 1 ramps
-the output torque (procedures.vsa.paths.clamp_plan: its loop follows the nominal model's winding
-with the holding torque fed forward, so it damps the clamped rotor on the stiff springs, which
-an open-loop torque ramp leaves ringing) towards `overdrive` times what its drive's torque limit
-could give, which the motor cannot reach: its loop saturates, the motor stalls at its amplifier
-limit and the clamp's torque sensor reads the plateau, the largest torque of that direction (at
-standstill, so without friction). Where the springs are so far off nominal that the ramp's end
-does not saturate the loop, motor 1 pushes on, th1 moving at a rate proportional to the torque
-still missing, until it does. The same negative; tau_M is the smaller. A ramp, not a step: a
-step would overshoot into the springs' rating. sigma_M is the link stiffness at tau_M: with the
-link clamped, the spring angle c = ((N + 1) q - th1) / N moves with th1 only, so sigma = (N + 1)
-dT / dth1 with T the sensor torque. The curve T(th1) steepens like T^3 towards tau_M (the
-four-bar nears its toggle), too steeply for a local polynomial on the quantised motor angle, so
-the spring model is fitted to the positive ramp (procedures.vsa.spring_fit.fit_clamped: spring
-parameters and the clamp angle) and sigma_M is its link stiffness at the plateau's motor angles.
-The fitted springs are a cross-check of the torque-deformation fit.
+the output torque (procedures.vsa.paths.clamp_plan: its loop follows the described model's
+winding with the holding torque fed forward, so it damps the clamped rotor on the stiff springs,
+which an open-loop torque ramp leaves ringing) towards `overdrive` times what its drive's torque
+limit could give, which the motor cannot reach: its loop saturates, the motor stalls at its
+amplifier limit and the clamp's torque sensor reads the plateau, the largest torque of that
+direction (at standstill, so without friction). Where the springs are so far off the described
+ones that the ramp's end does not saturate the loop, motor 1 pushes on, th1 moving at a rate
+proportional to the torque still missing, until it does. The same negative; tau_M is the
+smaller plateau. A ramp never goes beyond `SPRING_CAP` of what the described springs carry at
+their rating: where that binds first, the plateaus are not maximum activation and tau_M,
+sigma_M are not measured. A ramp, not a step: a step would overshoot into the springs' rating.
+
+sigma_M is the stiffness reached at maximum motor activation (paper Sec. II), defined once for
+the measurement and the simulated plant's truth (models.vsa.datasheet): the larger of the link
+stiffnesses at the two plateaus. With the link clamped, the spring angle c = ((N + 1) q - th1)
+/ N moves with th1 only, so sigma = (N + 1) dT / dth1 with T the sensor torque. The curve T(th1)
+steepens like T^3 towards the plateau (the four-bar nears its toggle), too steeply for a local
+polynomial on the quantised motor angle, so the spring model is fitted to both ramps
+(procedures.vsa.spring_fit.fit_clamped: the torque scale and the clamp angle) and each
+plateau's stiffness is its link stiffness at the plateau's motor angles. The fitted torque
+scale is a cross-check of the torque-deformation fit (procedures.vsa.consistency).
 
 No-load speed (test mass off, bar only, at the rated preset: springs still): the link starts at
 `speed_start_rad`, motor 1 runs at maximum activation until the link passes `speed_end_rad`,
-then brakes at maximum activation. omega is the slope of a straight line
-(models.fits.fit_line) through link angle against time where |q| <= `speed_window_rad`, well
-after the motor has reached its top speed.
+then brakes at maximum activation. Where |q| <= `speed_window_rad`, well after the motor has
+reached its top speed, two fits (models.fits.fit_linear): motor 1's shaft angle against the
+link angle and sin q gives the motor-to-link ratio G (the sin q term takes the springs'
+deflection under the bar's gravity), and the shaft speed against sin q gives the shaft speed
+where the bar's gravity torque vanishes (q = 0); omega is that over G: the speed the motor
+reaches against no load but its friction and the link damping. (The link encoder's own speed
+differs from it by the rate at which the springs' deflection under the bar changes, largest
+at q = 0.)
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydantic import Field
+from scipy import stats
 
 from drivers.errors import BusTimeout
 from models import vsa
-from models.fits import LineFit, fit_line
+from models.fits import fit_linear
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import TRACE_COLUMNS, Phase, VsaActuator
 from procedures.vsa.paths import clamp_plan
-from procedures.vsa.setup import ActuatorParameters
+from procedures.vsa.setup import VsaSetup
 from procedures.vsa.spring_fit import SpringFit, fit_clamped
+
+SPRING_CAP = 0.9
+"""Fraction of what the described springs carry at their rating that a clamp ramp may reach."""
 
 
 class LimitSchedule(ProcedureParameters):
@@ -60,40 +76,79 @@ class LimitSchedule(ProcedureParameters):
     speed_window_rad: float = Field(1.1, gt=0.0, le=1.6)
     speed_run_max_s: float = Field(3.0, gt=0.0, le=30.0)
     """Longest speed run (acceleration and braking) before the run aborts as stuck."""
+    clamp_sensor_uncertainty: float = Field(0.002, ge=0.0, le=0.2)
+    """Relative 95 % calibration uncertainty of the clamp's torque sensor."""
+
+
+@dataclass(frozen=True)
+class ClampPlateau:
+    """One direction's plateau: the hold's mean sensor torque (N m), motor angles th1, th2
+    (rad, after the stage), and whether the described springs' rating stopped the push before
+    motor 1 reached maximum activation."""
+
+    torque_nm: float
+    th1_rad: float
+    th2_rad: float
+    spring_limited: bool
 
 
 @dataclass(frozen=True)
 class ClampData:
-    """Clamp test as recorded: the positive ramp's trace (TRACE_COLUMNS) and each plateau's
-    mean sensor torque (N m) and motor angles (rad, after the stage)."""
+    """Clamp test as recorded: both ramps' rising parts with motor 1's loop not yet saturated
+    (TRACE_COLUMNS) and each direction's plateau (positive: the sensor reads > 0)."""
 
-    ramp: np.ndarray
-    positive: tuple[float, float, float]
-    negative: tuple[float, float, float]
+    ramps: np.ndarray
+    positive: ClampPlateau
+    negative: ClampPlateau
 
     @property
     def tau_max_nm(self) -> float:
-        """The smaller plateau magnitude (N m)."""
-        return min(abs(self.positive[0]), abs(self.negative[0]))
+        """The smaller plateau magnitude (N m): what the actuator holds both ways."""
+        return min(abs(self.positive.torque_nm), abs(self.negative.torque_nm))
+
+    @property
+    def spring_limited(self) -> bool:
+        """The springs' rating, not maximum activation, ended a ramp."""
+        return self.positive.spring_limited or self.negative.spring_limited
 
 
 @dataclass(frozen=True)
 class ClampResult:
-    """Clamp test analysed: the data, the spring model fitted to the positive ramp and
-    sigma_M (N m/rad) at the positive plateau with its 95 % half interval."""
+    """Clamp test analysed: the data, the spring model fitted to both ramps, the link
+    stiffness (N m/rad) at each plateau with its 95 % interval (low, high), and sigma_M, the
+    larger of the two (the stiffness reached at maximum motor activation)."""
 
     data: ClampData
     fit: SpringFit
-    sigma_max_nm_per_rad: float
-    sigma_max_ci95_nm_per_rad: float
+    sigma_positive_nm_per_rad: float
+    sigma_positive_ci95_nm_per_rad: tuple[float, float]
+    sigma_negative_nm_per_rad: float
+    sigma_negative_ci95_nm_per_rad: tuple[float, float]
+
+    @property
+    def sigma_max_nm_per_rad(self) -> float:
+        """sigma_M (N m/rad)."""
+        return max(self.sigma_positive_nm_per_rad, self.sigma_negative_nm_per_rad)
+
+    @property
+    def sigma_max_ci95_nm_per_rad(self) -> tuple[float, float]:
+        """The 95 % interval (low, high) of sigma_M (N m/rad): that of its plateau."""
+        if self.sigma_positive_nm_per_rad >= self.sigma_negative_nm_per_rad:
+            return self.sigma_positive_ci95_nm_per_rad
+        return self.sigma_negative_ci95_nm_per_rad
 
 
 @dataclass(frozen=True)
 class SpeedResult:
-    """Speed run: the line fit of the link angle (slope = omega, rad/s) and the run's
-    time (s) and link angle (rad)."""
+    """Speed run: omega (rad/s), the link speed where the bar's gravity torque vanishes (q =
+    0), with its 95 % interval (low, high), from the fit of the link speed against sin q in
+    the window; the motor-to-link ratio (motor 1's shaft per link angle there) with its 95 %
+    interval; and the run's time (s) and link angle (rad)."""
 
-    fit: LineFit
+    omega_rad_s: float
+    omega_ci95_rad_s: tuple[float, float]
+    gear_ratio: float
+    gear_ratio_ci95: tuple[float, float]
     time_s: np.ndarray
     link_rad: np.ndarray
 
@@ -110,16 +165,21 @@ def _ramp(actuator: VsaActuator, start_nm: float, end_nm: float, duration_s: flo
     return np.array(trace)
 
 
-def _push(actuator: VsaActuator, aim_nm: float, schedule: LimitSchedule) -> np.ndarray:
+def _push(actuator: VsaActuator, aim_nm: float, cap_nm: float, schedule: LimitSchedule
+          ) -> tuple[np.ndarray, bool]:
     """Move th1 on, at `push_gain_rad_per_nm_s` times the clamp torque still missing to
     `aim_nm` (N m), until motor 1's loop has been saturated (its drive's torque limit) for 20
-    cycles; the cycles' trace. BusTimeout when it does not saturate within `push_max_s`."""
+    cycles, or the clamp torque reaches `cap_nm` (N m, the described springs near their
+    rating); the cycles' trace and whether the cap ended it. BusTimeout when neither comes
+    within `push_max_s`."""
     limit, dt = actuator.max_torque_nm[0], actuator.ctx.cycle_period_s
     saturated = 0
+    capped = False
     with actuator.capture() as trace:
         for _ in range(actuator.cycles(schedule.push_max_s)):
             saturated = saturated + 1 if abs(actuator.motor_torques_nm[0]) >= limit else 0
-            if saturated >= 20:
+            capped = abs(actuator.clamp_torque_nm) >= cap_nm
+            if saturated >= 20 or capped:
                 break
             th1, _ = actuator.references_rad
             missing = aim_nm - actuator.clamp_torque_nm
@@ -128,52 +188,75 @@ def _push(actuator: VsaActuator, aim_nm: float, schedule: LimitSchedule) -> np.n
         else:
             raise BusTimeout("motor 1 to reach its torque limit against the clamp",
                              schedule.push_max_s)
-    return np.array(trace).reshape(-1, len(TRACE_COLUMNS))
+    return np.array(trace).reshape(-1, len(TRACE_COLUMNS)), capped
 
 
-def _plateau(actuator: VsaActuator, duration_s: float) -> tuple[float, float, float]:
+def _plateau(actuator: VsaActuator, duration_s: float, spring_limited: bool) -> ClampPlateau:
     """Hold the ramp's last references; the hold's second half's mean sensor torque (N m),
     th1 and th2 (rad)."""
     with actuator.capture() as trace:
         actuator.wait(duration_s, Phase.CLAMP_RAMP)
     rows = np.array(trace)
     rows = rows[len(rows) // 2:]
-    return float(rows[:, 4].mean()), float(rows[:, 1].mean()), float(rows[:, 2].mean())
+    return ClampPlateau(float(rows[:, 4].mean()), float(rows[:, 1].mean()),
+                        float(rows[:, 2].mean()), spring_limited)
 
 
-def clamp_test(ctx: RunContext, actuator: VsaActuator, schedule: LimitSchedule) -> ClampData:
-    """Maximum torque test (module docstring), as recorded."""
-    top = actuator.model.preset_max_rad
+def _direction(actuator: VsaActuator, sign: float, beyond_nm: float, cap_nm: float,
+               schedule: LimitSchedule) -> tuple[np.ndarray, ClampPlateau]:
+    """Ramp the clamp torque from 0 towards sign x beyond (N m, within the cap), push on to
+    maximum activation, hold; the rise with the loop not saturated and the plateau; ramp back
+    to 0."""
+    aim = sign * min(beyond_nm, cap_nm)
+    ramp = _ramp(actuator, 0.0, aim, schedule.ramp_s)
+    push, capped = _push(actuator, sign * beyond_nm, cap_nm, schedule)
+    rise = np.concatenate([ramp, push])
+    plateau = _plateau(actuator, schedule.hold_s, capped)
+    _ramp(actuator, aim, 0.0, schedule.ramp_s)
+    return rise[np.abs(rise[:, 5]) < actuator.max_torque_nm[0]], plateau
+
+
+def clamp_test(ctx: RunContext, actuator: VsaActuator, schedule: LimitSchedule,
+               spring_rating_nm: float) -> ClampData:
+    """Maximum torque test (module docstring), as recorded; the ramps stay below 90 % of what
+    the described springs, rated `spring_rating_nm` (N m), carry."""
+    model = actuator.model
+    top = model.preset_max_rad
     actuator.move_preset(top, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
     actuator.wait(schedule.hold_s)
     ctx.prompt("clamp_output", "Clamp the output shaft with the bar hanging (q = 0)")
-    beyond = schedule.overdrive * actuator.max_torque_nm[0] * actuator.model.motor_to_link_ratio
-    rise = np.concatenate([_ramp(actuator, 0.0, beyond, schedule.ramp_s),
-                           _push(actuator, beyond, schedule)])
-    rise = rise[rise[:, 5] < actuator.max_torque_nm[0]]  # the loop not yet saturated
-    positive = _plateau(actuator, schedule.hold_s)
-    _ramp(actuator, beyond, 0.0, schedule.ramp_s)
-    _ramp(actuator, 0.0, -beyond, schedule.ramp_s)
-    _push(actuator, -beyond, schedule)
-    negative = _plateau(actuator, schedule.hold_s)
-    _ramp(actuator, -beyond, 0.0, schedule.ramp_s)
+    beyond = schedule.overdrive * actuator.max_torque_nm[0] * model.motor_to_link_ratio
+    rises, plateaus = [], []
+    for sign in (1.0, -1.0):  # a positive clamp torque is a negative load on the link
+        cap = SPRING_CAP * vsa.rated_link_torque(model, top, -int(sign), spring_rating_nm,
+                                                 2.0 * beyond)
+        rise, plateau = _direction(actuator, sign, beyond, cap, schedule)
+        rises.append(rise)
+        plateaus.append(plateau)
     ctx.prompt("release_output", "Release the output clamp")
     actuator.move_preset(top, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
     actuator.wait(schedule.hold_s)
-    return ClampData(rise, positive, negative)
+    return ClampData(np.concatenate(rises), plateaus[0], plateaus[1])
 
 
-def analyse_clamp(data: ClampData, params: ActuatorParameters, start: vsa.VsaParams
-                  ) -> ClampResult:
-    """The spring model fitted to the positive ramp from the springs of `start` (the
-    torque-deformation fit's: the ramp runs close to the toggle, where a start far off
-    leaves the data beyond the trial element's travel), sigma_M at the plateau."""
-    fit = fit_clamped(data.ramp[:, 1], data.ramp[:, 2], data.ramp[:, 4], start,
-                      params.spring_kind)
-    _, th1, th2 = data.positive
-    sigma, ci95 = fit.propagate(start, lambda model, clamp_rad: float(
-        vsa.link_stiffness(model, th1, th2, clamp_rad)))
-    return ClampResult(data, fit, sigma, ci95)
+def analyse_clamp(data: ClampData, setup: VsaSetup, start: vsa.VsaParams,
+                  sensor_uncertainty: float) -> ClampResult:
+    """The spring model fitted to both ramps from the springs of `start` (the
+    torque-deformation fit's: the ramps run close to the toggle, where a start far off
+    leaves the data beyond the trial element's travel), the stiffness at each plateau;
+    `sensor_uncertainty` is the clamp sensor's relative 95 % calibration uncertainty."""
+    fit = fit_clamped(data.ramps[:, 1], data.ramps[:, 2], data.ramps[:, 4], start,
+                      setup.spring_kind, sensor_uncertainty / 1.96)
+    sigmas = []
+    for plateau in (data.positive, data.negative):
+        def stiffness(model: vsa.VsaParams, clamp_rad: float,
+                      plateau: ClampPlateau = plateau) -> float:
+            return float(vsa.link_stiffness(model, plateau.th1_rad, plateau.th2_rad,
+                                            clamp_rad))
+
+        sigmas.append(fit.propagate(start, stiffness))
+    (positive, positive_ci), (negative, negative_ci) = sigmas
+    return ClampResult(data, fit, positive, positive_ci, negative, negative_ci)
 
 
 def _speed_run(actuator: VsaActuator, schedule: LimitSchedule) -> np.ndarray:
@@ -200,11 +283,11 @@ def _speed_run(actuator: VsaActuator, schedule: LimitSchedule) -> np.ndarray:
     return np.array(trace)
 
 
-def speed_test(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
+def speed_test(ctx: RunContext, actuator: VsaActuator, setup: VsaSetup,
                schedule: LimitSchedule) -> SpeedResult:
     """No-load speed (module docstring)."""
     top = actuator.model.preset_max_rad
-    bar = params.link_load(mass_hung=False).load
+    bar = setup.link_load(mass_hung=False).load
     actuator.move_preset(top, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
     ctx.prompt("unhang_mass", "Take the test mass off the bar")
     actuator.move_link(schedule.speed_start_rad, schedule.link_move_s, bar, mass_hung=False)
@@ -213,6 +296,23 @@ def speed_test(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameter
     actuator.move_link(0.0, schedule.link_move_s, bar, mass_hung=False)
     actuator.wait(schedule.hold_s)
     ctx.prompt("hang_mass", "Hang the test mass on the bar again")
+    return analyse_speed(rows, setup, schedule.speed_window_rad, ctx.cycle_period_s)
+
+
+def analyse_speed(rows: np.ndarray, setup: VsaSetup, window_rad: float, cycle_period_s: float
+                  ) -> SpeedResult:
+    """omega and the motor-to-link ratio of a speed run's trace (module docstring)."""
+    filt = setup.analysis_filter(cycle_period_s)
     time, link = rows[:, 0], rows[:, 3]
-    window = np.abs(link) <= schedule.speed_window_rad
-    return SpeedResult(fit_line(time[window], link[window]), time, link)
+    shaft = setup.dut.stage_ratio * rows[:, 1]
+    q = filt.trim(link)
+    window = np.abs(q) <= window_rad
+    q = q[window]
+    gear = fit_linear(np.column_stack([q, np.sin(q), np.ones_like(q)]), filt.trim(shaft)[window])
+    speed = fit_linear(np.column_stack([np.ones_like(q), np.sin(q)]), filt.rate(shaft)[window])
+    ratio, shaft_speed = float(gear.coefficients[0]), float(speed.coefficients[0])
+    omega = shaft_speed / ratio
+    relative = math.hypot(float(speed.stderr[0]) / shaft_speed, float(gear.stderr[0]) / ratio)
+    half = float(stats.t.ppf(0.975, min(speed.dof, gear.dof))) * relative * omega
+    return SpeedResult(omega, (omega - half, omega + half), ratio, gear.interval95(0), time,
+                       link)

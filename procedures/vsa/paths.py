@@ -7,14 +7,17 @@ acceleration. Plans are smooth (minimum-jerk blends), so they excite neither the
 pendulum nor the springs.
 
 Torque-deformation sweep (`sweep_plan`): with the test mass hung, the load torque on the link
-is tau = -M g r sin q, so a torque cycle 0 -> +A -> -A -> 0 is a link-angle cycle; motor 1
-goes where the model holds the link at q(tau) under tau (exact eq. 21 under load). Each leg
+is tau = -M g r sin q, so a torque cycle 0 -> +A -> 0 -> -A -> 0 is a link-angle cycle; motor
+1 goes where the model holds the link at q(tau) under tau (exact eq. 21 under load). Each leg
 is paced along a path length that weighs the link angle by `link_pace_rad_s` and motor 1's
 link-equivalent angle th1 / (N + 1) by `motor_pace_rad_s`: near zero torque on a soft preset
 the spring deflects far while the link hardly moves (motor pace binds), near the toggle the
 link moves while the spring hardly deflects (link pace binds). The link pace keeps the link
 close enough to its static plan that the springs stay clear of their toggle; the analysis
-(procedures.vsa.dynamics) accounts for the rest of the link's dynamics.
+(procedures.vsa.dynamics) accounts for the rest of the link's dynamics. The legs start and end
+at zero torque, at rest: an element whose stiffness rises steeply away from zero load (the
+sinh element) is soft only there, and crossing that zone at a leg's full speed would snap the
+link through it and leave it ringing on the stiff spring beyond.
 """
 
 from __future__ import annotations
@@ -37,11 +40,19 @@ def minimum_jerk(fraction: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Plan:
-    """Per-cycle references: th1_rad, th2_rad (after the stage, rad), feedforward_nm (n x 2)."""
+    """Per-cycle references: th1_rad, th2_rad (after the stage, rad), feedforward_nm (n x 2,
+    N m at the shafts) and its rotor-inertia part inertial_nm (n x 2)."""
 
     th1_rad: np.ndarray
     th2_rad: np.ndarray
     feedforward_nm: np.ndarray
+    inertial_nm: np.ndarray
+
+    def back_from(self, index: int) -> Plan:
+        """Samples `index` down to 0: back along the plan's own path to its start."""
+        back = slice(index, None, -1)
+        return Plan(self.th1_rad[back], self.th2_rad[back], self.feedforward_nm[back],
+                    self.inertial_nm[back])
 
     def from_th1(self, th1_rad: float) -> Plan:
         """The plan starting at motor 1 angle `th1_rad` (rad) instead of its own start, the
@@ -51,15 +62,14 @@ class Plan:
         return replace(self, th1_rad=self.th1_rad + (th1_rad - self.th1_rad[0]) * fade)
 
 
-def _feedforward(model: vsa.VsaParams, th1: np.ndarray, th2: np.ndarray,
-                 holding_nm: tuple[np.ndarray, np.ndarray], dt_s: float) -> np.ndarray:
-    """Holding torques plus rotor inertia times the planned shaft acceleration (n x 2, N m)."""
-    columns = []
-    for path, motor, hold in ((th1, model.motor1, holding_nm[0]),
-                              (th2, model.motor2, holding_nm[1])):
-        acceleration = np.gradient(np.gradient(path, dt_s), dt_s) * model.stage_ratio
-        columns.append(hold + motor.rotor_inertia_kg_m2 * acceleration)
-    return np.column_stack(columns)
+def _plan(model: vsa.VsaParams, th1: np.ndarray, th2: np.ndarray,
+          holding_nm: tuple[np.ndarray, np.ndarray], dt_s: float) -> Plan:
+    """The plan of the references th1, th2 (rad) with the holding torques plus rotor inertia
+    times the planned shaft acceleration as its feed-forward (n x 2, N m)."""
+    inertial = np.column_stack([
+        motor.rotor_inertia_kg_m2 * np.gradient(np.gradient(path, dt_s), dt_s)
+        * model.stage_ratio for path, motor in ((th1, model.motor1), (th2, model.motor2))])
+    return Plan(th1, th2, np.column_stack(holding_nm) + inertial, inertial)
 
 
 def preset_plan(model: vsa.VsaParams, th2_from_rad: float, th2_to_rad: float,
@@ -70,7 +80,7 @@ def preset_plan(model: vsa.VsaParams, th2_from_rad: float, th2_to_rad: float,
     th2 = th2_from_rad + (th2_to_rad - th2_from_rad) * minimum_jerk(np.arange(1, n + 1) / n)
     eq = vsa.equilibrium(model, 0.0, th2)
     th1 = -model.harmonic_ratio * eq.c_rad
-    return Plan(th1, th2, _feedforward(model, th1, th2, eq.motor_torques_nm, dt_s))
+    return _plan(model, th1, th2, eq.motor_torques_nm, dt_s)
 
 
 def link_plan(model: vsa.VsaParams, load: vsa.LinkLoad, mass_hung: bool, preset_rad: float,
@@ -82,7 +92,7 @@ def link_plan(model: vsa.VsaParams, load: vsa.LinkLoad, mass_hung: bool, preset_
     eq = vsa.equilibrium(model, 0.0, preset_rad, vsa.gravity_torque(load, link, mass_hung))
     th1 = (model.harmonic_ratio + 1.0) * link - model.harmonic_ratio * eq.c_rad
     th2 = np.full_like(th1, preset_rad)
-    return Plan(th1, th2, _feedforward(model, th1, th2, eq.motor_torques_nm, dt_s))
+    return _plan(model, th1, th2, eq.motor_torques_nm, dt_s)
 
 
 def clamp_plan(model: vsa.VsaParams, preset_rad: float, torque_from_nm: float,
@@ -97,14 +107,14 @@ def clamp_plan(model: vsa.VsaParams, preset_rad: float, torque_from_nm: float,
     eq = vsa.equilibrium(model, 0.0, preset_rad, -torque)
     th1 = -model.harmonic_ratio * eq.c_rad
     th2 = np.full_like(th1, preset_rad)
-    return Plan(th1, th2, _feedforward(model, th1, th2, eq.motor_torques_nm, dt_s))
+    return _plan(model, th1, th2, eq.motor_torques_nm, dt_s)
 
 
 def sweep_plan(model: vsa.VsaParams, load: vsa.LinkLoad, preset_rad: float,
                torque_amplitude_nm: float, motor_pace_rad_s: float, link_pace_rad_s: float,
                dt_s: float, points: int = 400) -> Plan:
-    """Quasi-static torque cycle 0 -> +A -> -A -> 0 (A in N m, load torque on the link) at
-    preset th2 = `preset_rad` with the test mass hung (see the module docstring).
+    """Quasi-static torque cycle 0 -> +A -> 0 -> -A -> 0 (A in N m, load torque on the link)
+    at preset th2 = `preset_rad` with the test mass hung (see the module docstring).
 
     motor_pace_rad_s, link_pace_rad_s: mean speeds (rad/s) of motor 1's link-equivalent
     angle and of the link that each leg keeps to; dt_s: cycle period (s).
@@ -114,7 +124,7 @@ def sweep_plan(model: vsa.VsaParams, load: vsa.LinkLoad, preset_rad: float,
         raise ValueError(f"torque amplitude {torque_amplitude_nm} N m must be below the "
                          f"test load's {moment:.4g} N m")
     legs = []
-    for start, end in ((0.0, 1.0), (1.0, -1.0), (-1.0, 0.0)):
+    for start, end in ((0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)):
         tau = torque_amplitude_nm * np.linspace(start, end, points)
         link = np.arcsin(-tau / moment)
         eq = vsa.equilibrium(model, 0.0, preset_rad, tau)
@@ -128,7 +138,7 @@ def sweep_plan(model: vsa.VsaParams, load: vsa.LinkLoad, preset_rad: float,
                      np.interp(at, arc, eq.motor_torques_nm[1])))
     th1, hold1, hold2 = (np.concatenate(parts) for parts in zip(*legs, strict=True))
     th2 = np.full_like(th1, preset_rad)
-    return Plan(th1, th2, _feedforward(model, th1, th2, (hold1, hold2), dt_s))
+    return _plan(model, th1, th2, (hold1, hold2), dt_s)
 
 
 def largest_preset(model: vsa.VsaParams, iterations: int = 50) -> float:

@@ -19,17 +19,18 @@ if TYPE_CHECKING:
 
 
 def clamp_figure(clamp: ClampResult, nominal: vsa.VsaParams) -> Figure:
-    """Sensor torque against motor 1 (after the stage) on the positive ramp, with the fitted
-    spring model."""
+    """Sensor torque against motor 1 (after the stage) on both ramps, with the fitted spring
+    model and the plateaus (dotted)."""
     figure = new_figure(figsize=(7.0, 4.0))
     axes = figure.add_subplot()
-    ramp = clamp.data.ramp
+    ramp = clamp.data.ramps
     th1 = ramp[:, 1] - ramp[0, 1]
     model = -vsa.load_torque(clamp.fit.model(nominal), ramp[:, 1], ramp[:, 2],
                              clamp.fit.value("clamp_angle_rad"))
-    axes.plot(1e3 * th1, ramp[:, 4], lw=1.0, label="clamp torque sensor")
-    axes.plot(1e3 * th1, model, "k--", lw=0.8, label="fitted spring model")
-    axes.axhline(clamp.data.positive[0], color="0.5", lw=0.6, ls=":", label="plateau")
+    axes.plot(1e3 * th1, ramp[:, 4], ".", ms=1.0, label="clamp torque sensor")
+    axes.plot(1e3 * th1, model, "k.", ms=0.5, label="fitted spring model")
+    for plateau in (clamp.data.positive, clamp.data.negative):
+        axes.axhline(plateau.torque_nm, color="0.5", lw=0.6, ls=":")
     axes.set_xlabel("motor 1 angle th1 from the ramp's start (mrad)")
     axes.set_ylabel("output torque (N m)")
     axes.grid(True, alpha=0.3)
@@ -43,7 +44,8 @@ def speed_figure(speed: SpeedResult) -> Figure:
     axes = figure.add_subplot()
     rate = np.gradient(speed.link_rad, speed.time_s)
     axes.plot(speed.link_rad, rate, lw=0.8, label="link speed")
-    axes.axhline(speed.fit.slope, color="k", lw=0.8, ls="--", label="omega (line fit)")
+    axes.axhline(speed.omega_rad_s, color="k", lw=0.8, ls="--",
+                 label="omega (speed at zero gravity torque)")
     axes.set_xlabel("link angle (rad)")
     axes.set_ylabel("link speed (rad/s)")
     axes.grid(True, alpha=0.3)
@@ -65,17 +67,24 @@ def datasheet_table(measured: Mapping[str, float]) -> ReportTable:
 def limit_sections(clamp: ClampResult, speed: SpeedResult, nominal: vsa.VsaParams
                    ) -> tuple[ReportSection, ...]:
     """Clamp ramp and speed run."""
+    low, high = clamp.sigma_max_ci95_nm_per_rad
+    omega_low, omega_high = speed.omega_ci95_rad_s
+    gear_low, gear_high = speed.gear_ratio_ci95
     return (ReportSection("Maximum torque and stiffness (output clamped)", text=(
-        f"Plateaus {clamp.data.positive[0]:.4g} N m and {clamp.data.negative[0]:.4g} N m; "
-        f"sigma_M = {clamp.sigma_max_nm_per_rad:.4g} ± {clamp.sigma_max_ci95_nm_per_rad:.2g} "
-        "N m/rad (95 %), the fitted model's link stiffness at the positive plateau."),
-        tables=(fit_table(clamp.fit, f"{clamp.fit.spring_kind} spring model fitted to the "
-                                     "positive ramp (start: the torque-deformation fit)"),),
-        figures=(("Output torque against motor 1 on the positive ramp",
+        f"Plateaus {clamp.data.positive.torque_nm:.4g} N m and "
+        f"{clamp.data.negative.torque_nm:.4g} N m; link stiffness there "
+        f"{clamp.sigma_positive_nm_per_rad:.4g} and {clamp.sigma_negative_nm_per_rad:.4g} "
+        f"N m/rad; sigma_M, the larger, {clamp.sigma_max_nm_per_rad:.4g} N m/rad (95 %: "
+        f"{low:.5g} .. {high:.5g}), from the spring model fitted to both ramps."),
+        tables=(fit_table(clamp.fit, f"{clamp.fit.spring_kind} spring model fitted to both "
+                                     "ramps (start: the torque-deformation fit)"),),
+        figures=(("Output torque against motor 1 on both ramps",
                   clamp_figure(clamp, nominal)),)),
         ReportSection("No-load speed", text=(
-            f"omega = {speed.fit.slope:.4g} ± {speed.fit.slope_stderr:.2g} rad/s "
-            f"(line fit, residual RMS {speed.fit.residual_rms:.2g} rad)."),
+            f"omega = {speed.omega_rad_s:.5g} rad/s (95 %: {omega_low:.5g} .. "
+            f"{omega_high:.5g}), the link speed where the bar's gravity torque vanishes; motor "
+            f"1 turns {speed.gear_ratio:.5g} times per link turn there (95 %: {gear_low:.5g} "
+            f".. {gear_high:.5g})."),
             figures=(("Link speed on the no-load run", speed_figure(speed)),)))
 
 

@@ -87,10 +87,11 @@ def fit_table(fit: SpringFit, caption: str) -> ReportTable:
 
 def unloaded_table(result: DeformationResult, nominal: vsa.VsaParams) -> ReportTable:
     """Zero-load stiffness per preset: fitted model with its interval, local fit, nominal."""
-    rows = tuple((f"{p.preset_rad:.4g}", p.unloaded_nm_per_rad, p.unloaded_ci95_nm_per_rad,
+    rows = tuple((f"{p.preset_rad:.4g}", p.unloaded_nm_per_rad,
+                  f"{p.unloaded_ci95_nm_per_rad[0]:.5g} .. {p.unloaded_ci95_nm_per_rad[1]:.5g}",
                   p.local.stiffness_nm_per_rad, p.local.samples,
                   float(vsa.stiffness_at(nominal, p.preset_rad))) for p in result.presets)
-    return ReportTable(("preset q2 (rad)", "fitted model (N m/rad)", "± 95 %", "local fit",
+    return ReportTable(("preset q2 (rad)", "fitted model (N m/rad)", "95 % interval", "local fit",
                         "local samples", "nominal model"), rows,
                        "stiffness at zero load: the fitted spring model's, and a model-free "
                        f"local fit within ±{result.presets[0].local.window_nm:g} N m")

@@ -37,8 +37,9 @@ from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import Phase, VsaActuator
 from procedures.vsa.deformation import PresetVisit, Sweep
 from procedures.vsa.dynamics import filter_sweep
+from procedures.vsa.mismatch import check_gravity_moment
 from procedures.vsa.paths import Compensation
-from procedures.vsa.setup import ActuatorParameters
+from procedures.vsa.setup import VsaSetup
 from procedures.vsa.spring_fit import SpringFit, fit_sweeps
 
 BRAKE_MARGIN = 0.8
@@ -59,7 +60,11 @@ class SettlingSchedule(ProcedureParameters):
     preset_pace_rad_s: float = Field(150.0, gt=0.0, le=300.0)
     preset_move_min_s: float = Field(0.2, gt=0.0, le=10.0)
     probe_torque_nm: float = Field(1.0, gt=0.0, le=9.5)
-    """Torque amplitude of the stiffness probes (when no stiffnesses are given)."""
+    """Torque amplitude of the stiffness probe at the rated preset (when no stiffnesses are
+    given)."""
+    load_check_torque_nm: float = Field(4.0, gt=0.0, le=9.5)
+    """Torque amplitude of the probe at preset 0, which also checks the gravity moment
+    (procedures.vsa.dut_check): the wider the swing, the better the check."""
     probe_motor_pace_rad_s: float = Field(3.0, gt=0.0, le=3.0)
     probe_link_pace_rad_s: float = Field(0.5, gt=0.0, le=3.0)
 
@@ -197,31 +202,40 @@ class _Transfer:
         return trace, entry
 
 
-def probe(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
+def probe(ctx: RunContext, actuator: VsaActuator, setup: VsaSetup,
           schedule: SettlingSchedule, presets_rad: tuple[float, ...]) -> list[Sweep]:
-    """One small torque cycle at each preset (rad), for the unloaded stiffnesses."""
-    visit = PresetVisit(schedule.preset_pace_rad_s, schedule.preset_move_min_s,
-                        schedule.hold_s, schedule.probe_torque_nm,
-                        schedule.probe_motor_pace_rad_s, schedule.probe_link_pace_rad_s)
-    return [visit.sweep(actuator, params, preset, n) for n, preset in enumerate(presets_rad)]
+    """A torque cycle at each preset (rad), for the unloaded stiffnesses: the first (preset 0)
+    of `load_check_torque_nm`, which checks the gravity moment (procedures.vsa.dut_check),
+    the others of `probe_torque_nm`."""
+    sweeps = []
+    for n, preset in enumerate(presets_rad):
+        amplitude = schedule.load_check_torque_nm if n == 0 else schedule.probe_torque_nm
+        visit = PresetVisit(schedule.preset_pace_rad_s, schedule.preset_move_min_s,
+                            schedule.hold_s, amplitude, schedule.probe_motor_pace_rad_s,
+                            schedule.probe_link_pace_rad_s)
+        sweeps.append(visit.sweep(actuator, setup, preset, n))
+        if n == 0:
+            check_gravity_moment(ctx, setup, sweeps[0].trace)
+    return sweeps
 
 
-def probed_unloaded(sweeps: list[Sweep], params: ActuatorParameters, cycle_period_s: float
+def probed_unloaded(sweeps: list[Sweep], setup: VsaSetup, cycle_period_s: float
                     ) -> tuple[SpringFit, tuple[float, float]]:
-    """The spring model fitted to the probe sweeps (rated preset first, then preset 0) and
-    its zero-load stiffnesses there (N m/rad)."""
-    filt = params.analysis_filter(cycle_period_s)
-    nominal = params.nominal()
-    filtered = [filter_sweep(filt, params.link_load(), nominal, s.preset_rad, s.trace[:, 1],
+    """The spring model fitted to the probe sweeps (preset 0 first, then the rated preset)
+    and its zero-load stiffnesses at the rated preset and at preset 0 (N m/rad)."""
+    filt = setup.analysis_filter(cycle_period_s)
+    nominal = setup.nominal()
+    filtered = [filter_sweep(filt, setup.link_load(), nominal, s.preset_rad, s.trace[:, 1],
                              s.trace[:, 2], s.trace[:, 3]) for s in sweeps]
-    fit = fit_sweeps(filtered, filt, nominal, params.spring_kind,
-                     max(1, round(params.filter_width_s / cycle_period_s)))
+    fit = fit_sweeps(filtered, filt, nominal, setup.spring_kind,
+                     max(1, round(setup.filter_width_s / cycle_period_s)),
+                     setup.load_uncertainty)
     model = fit.model(nominal)
-    top, bottom = (float(vsa.stiffness_at(model, s.preset_rad)) for s in sweeps)
+    bottom, top = (float(vsa.stiffness_at(model, s.preset_rad)) for s in sweeps)
     return fit, (top, bottom)
 
 
-def run_settling(ctx: RunContext, actuator: VsaActuator, params: ActuatorParameters,
+def run_settling(ctx: RunContext, actuator: VsaActuator, setup: VsaSetup,
                  schedule: SettlingSchedule, probe_stiffness: bool = True,
                  progress: tuple[float, float] = (0.0, 1.0)) -> SettlingRecord:
     """The symmetric runs (module docstring), after probe cycles at the rated preset and
@@ -230,8 +244,8 @@ def run_settling(ctx: RunContext, actuator: VsaActuator, params: ActuatorParamet
     low, high = progress
     probes: list[Sweep] = []
     if probe_stiffness:
-        ctx.progress(low, "probing the unloaded stiffness at the rated preset and preset 0")
-        probes = probe(ctx, actuator, params, schedule, (top, 0.0))
+        ctx.progress(low, "probing the unloaded stiffness at preset 0 and the rated preset")
+        probes = probe(ctx, actuator, setup, schedule, (0.0, top))
     transfer = _Transfer(actuator, Compensation(actuator.model))
     runs = []
     for n, start in enumerate((top, -top)):
@@ -252,7 +266,8 @@ def _settling_run(actuator: VsaActuator, transfer: _Transfer, schedule: Settling
     actuator.wait(schedule.hold_s)
     sign = math.copysign(1.0, target - start)
     overshoot = max(0.0, float(np.max(sign * (rows[:, 2] - target))))
-    actuator.move_preset(target, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
+    actuator.move_preset(target, schedule.preset_pace_rad_s, schedule.preset_move_min_s,
+                         watch=False)
     actuator.wait(schedule.hold_s)
     return_time = _return(actuator, transfer, schedule, start, band)
     time = rows[:, 0] - rows[0, 0] + actuator.ctx.cycle_period_s
@@ -266,7 +281,8 @@ def _return(actuator: VsaActuator, transfer: _Transfer, schedule: SettlingSchedu
     the time (s) until q2 is within the band of the start preset."""
     began = actuator.ctx.time_s
     transfer.run(start, band, schedule, brake_early=True)
-    actuator.move_preset(start, schedule.preset_pace_rad_s, schedule.preset_move_min_s)
+    actuator.move_preset(start, schedule.preset_pace_rad_s, schedule.preset_move_min_s,
+                         watch=False)
     actuator.phase = Phase.HOLD
     for _ in range(actuator.cycles(schedule.hold_s + schedule.brake_max_s)):
         if abs(actuator.th2_rad - start) <= band:

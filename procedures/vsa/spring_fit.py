@@ -16,9 +16,13 @@ torque scale and rate, the travel kept nominal), plus one nuisance parameter of 
   so q_c, some 10 urad, matters.
 
 Both are solved by scipy.optimize.least_squares from a given element (nominal, or an earlier
-fit). The covariance is
-s^2 (J^T J)^-1 at the solution (s^2 the residual variance); the intervals are
-+/- t(0.975, dof) standard errors.
+fit). The covariance is s^2 (J^T J)^-1 at the solution (s^2 the residual variance) times the
+residuals' serial-correlation inflation (models.fits.correlation_inflation: smooth, filtered
+residuals and a systematic misfit count as fewer independent samples, and the degrees of
+freedom shrink with them), plus, on the parameter that scales the torque, the relative
+uncertainty of the torque reference itself (the described test load's gravity moment for the
+sweeps, the clamp sensor's calibration for the clamp ramp): a type B term no scatter shows.
+The intervals are +/- t(0.975, dof) standard errors.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from scipy import stats
 from scipy.optimize import least_squares
 
 from models import vsa
+from models.fits import correlation_inflation
 from models.springs import FourBarSpring, SinhSpring, SpringElement
 from procedures.vsa.dynamics import FilteredSweep, GaussianFilter
 
@@ -55,8 +60,9 @@ class SpringFit:
     """Fitted parameters (units in their names): the spring's, then the test's nuisance one.
 
     values, stderr, ci95_low, ci95_high, start: by `names`; covariance (rows and columns by
-    `names`); t95 the Student factor of the intervals; residual_rms_nm; samples, dof, nfev,
-    status and message from least_squares.
+    `names`); t95 the Student factor of the intervals; residual_rms_nm; samples, dof, the
+    correlation inflation and the torque reference's uncertainty; nfev, status and message
+    from least_squares.
     """
 
     spring_kind: str
@@ -71,6 +77,10 @@ class SpringFit:
     residual_rms_nm: float
     samples: int
     dof: int
+    inflation: float
+    """Variance inflation for serially correlated residuals (models.fits)."""
+    scale_uncertainty: float
+    """Relative standard uncertainty of the torque reference, added to the torque scale."""
     nfev: int
     status: int
     message: str
@@ -88,8 +98,9 @@ class SpringFit:
         return replace(nominal, spring1=spring, spring2=spring)
 
     def propagate(self, nominal: vsa.VsaParams,
-                  quantity: Callable[[vsa.VsaParams, float], float]) -> tuple[float, float]:
-        """quantity(fitted actuator, nuisance value) and its 95 % half interval (delta
+                  quantity: Callable[[vsa.VsaParams, float], float]
+                  ) -> tuple[float, tuple[float, float]]:
+        """quantity(fitted actuator, nuisance value) and its 95 % interval (low, high) (delta
         method, central differences of 1e-4 relative, over every fitted parameter)."""
         x = np.array(self.values)
 
@@ -104,7 +115,8 @@ class SpringFit:
             down[i] -= h
             gradient[i] = (at(up) - at(down)) / (2.0 * h)
         variance = float(gradient @ np.array(self.covariance) @ gradient)
-        return at(x), self.t95 * math.sqrt(max(variance, 0.0))
+        value, half = at(x), self.t95 * math.sqrt(max(variance, 0.0))
+        return value, (value - half, value + half)
 
 
 def make_spring(kind: str, values: np.ndarray, nominal: SpringElement) -> SpringElement:
@@ -118,10 +130,11 @@ def make_spring(kind: str, values: np.ndarray, nominal: SpringElement) -> Spring
 
 def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, float],
          torque: Callable[[vsa.VsaParams, float], np.ndarray], measured: np.ndarray,
-         free: tuple[str, ...] | None = None) -> SpringFit:
+         scale_uncertainty: float, free: tuple[str, ...] | None = None) -> SpringFit:
     """Least squares of torque(model, nuisance) - measured over the spring parameters `free`
     (default: all of the family's; the others stay those of `nominal`, from which the free
-    ones start too) and the nuisance parameter (name, start, low, high)."""
+    ones start too) and the nuisance parameter (name, start, low, high); the torque scale's
+    relative standard uncertainty `scale_uncertainty` is added to its variance."""
     name, start_n, low_n, high_n = nuisance
     spring_names = PARAMETERS[kind]
     free = spring_names if free is None else free
@@ -150,8 +163,9 @@ def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, f
     x0 = np.array([*full0[index], start_n])
     solution = least_squares(residuals, x0, bounds=((*low, low_n), (*high, high_n)),
                              x_scale="jac", xtol=1e-12, ftol=1e-12)
-    dof = max(1, measured.size - x0.size)
-    variance = float(solution.fun @ solution.fun) / dof
+    inflation = correlation_inflation(solution.fun)
+    variance = inflation * float(solution.fun @ solution.fun) / max(1, measured.size - x0.size)
+    dof = max(1, round((measured.size - x0.size) / inflation))
     fitted = [*index, len(spring_names)]  # rows of the free parameters in `names` order
     covariance = np.zeros((full0.size, full0.size))
     try:
@@ -159,23 +173,27 @@ def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, f
             solution.jac.T @ solution.jac)
     except np.linalg.LinAlgError:
         covariance[np.ix_(fitted, fitted)] = math.nan
+    x = full(solution.x)
+    scale = spring_names.index(SCALE[kind])
+    covariance[scale, scale] += (scale_uncertainty * x[scale]) ** 2
     stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     t95 = float(stats.t.ppf(0.975, dof))
     half = t95 * stderr
-    x = full(solution.x)
     return SpringFit(
         spring_kind=kind, names=(*spring_names, name), values=tuple(x.tolist()),
         stderr=tuple(stderr.tolist()),
         covariance=tuple(tuple(row) for row in covariance.tolist()), t95=t95,
         ci95_low=tuple((x - half).tolist()), ci95_high=tuple((x + half).tolist()),
         start=tuple(full0.tolist()), residual_rms_nm=math.sqrt(float(np.mean(solution.fun**2))),
-        samples=int(measured.size), dof=dof, nfev=int(solution.nfev),
+        samples=int(measured.size), dof=dof, inflation=inflation,
+        scale_uncertainty=scale_uncertainty, nfev=int(solution.nfev),
         status=int(solution.status), message=str(solution.message))
 
 
 def fit_sweeps(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, nominal: vsa.VsaParams,
-               kind: str, stride: int) -> SpringFit:
-    """Fit the spring family `kind` and the link damping to the sweeps (module docstring)."""
+               kind: str, stride: int, load_uncertainty: float) -> SpringFit:
+    """Fit the spring family `kind` and the link damping to the sweeps (module docstring);
+    `load_uncertainty` is the relative standard uncertainty of the known load torque."""
     known = np.concatenate([s.known_torque_nm[::stride] for s in sweeps])
     rate = np.concatenate([s.link_rate_rad_s[::stride] for s in sweeps])
 
@@ -184,16 +202,18 @@ def fit_sweeps(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, nominal: v
             filt.smooth(vsa.load_torque(model, s.th1_rad, s.th2_rad, s.link_rad))[::stride]
             for s in sweeps]) + damping * rate
 
-    return _fit(kind, nominal, ("link_damping_nm_s_per_rad", 0.1, 0.0, 100.0), torque, known)
+    return _fit(kind, nominal, ("link_damping_nm_s_per_rad", 0.1, 0.0, 100.0), torque, known,
+                load_uncertainty)
 
 
 def fit_clamped(th1_rad: np.ndarray, th2_rad: np.ndarray, sensor_nm: np.ndarray,
-                start: vsa.VsaParams, kind: str) -> SpringFit:
+                start: vsa.VsaParams, kind: str, sensor_uncertainty: float) -> SpringFit:
     """Fit the scale of the spring family `kind` (SCALE) and the clamped link angle to a
     clamp ramp: motor angles (rad, after the stage) and the clamp sensor's torque (N m)
-    (module docstring); the element's shape stays that of `start`."""
+    (module docstring); the element's shape stays that of `start`; `sensor_uncertainty` is the
+    sensor's relative standard calibration uncertainty."""
     def torque(model: vsa.VsaParams, clamp_rad: float) -> np.ndarray:
         return -vsa.load_torque(model, th1_rad, th2_rad, clamp_rad)
 
     return _fit(kind, start, ("clamp_angle_rad", 0.0, -0.1, 0.1), torque, sensor_nm,
-                free=(SCALE[kind],))
+                sensor_uncertainty, free=(SCALE[kind],))

@@ -11,7 +11,7 @@ from protocols.cia402 import State
 
 @pytest.mark.parametrize("changes", [
     (),
-    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
+    ("dut.spring_kind=sinh",),
 ], ids=["four-bar", "sinh"])
 def test_settling_follows_the_truth(run_vsa, changes) -> None:
     run = run_vsa("stiffness-settling", *changes)

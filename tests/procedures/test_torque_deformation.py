@@ -25,7 +25,7 @@ def spring_errors(run) -> dict[str, float]:
 @pytest.mark.parametrize("changes", [
     (),
     ("plant.four_bar.torsion_rate_nm_per_rad=0.23", "plant.four_bar.crank_ratio=0.705"),
-    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh", "plant.sinh.rate_per_rad=620"),
+    ("dut.spring_kind=sinh", "plant.sinh.rate_per_rad=620"),
 ], ids=["default", "four-bar-changed", "sinh-changed"])
 def test_fit_and_unloaded_stiffness_follow_the_truth(run_vsa, changes) -> None:
     run = run_vsa("torque-deformation", *QUICK, *changes)

@@ -59,18 +59,16 @@ def test_default_report_puts_the_measured_row_next_to_the_paper(default_datashee
 @pytest.mark.parametrize("changes", [
     ("plant.four_bar.torsion_rate_nm_per_rad=0.18",),
     ("plant.four_bar.crank_ratio=0.69", "plant.four_bar.rocker_ratio=0.205"),
-    ("plant.link.test_mass_kg=3.5", "procedure.test_mass_kg=3.5",
-     "plant.link.mass_arm_m=0.25", "procedure.mass_arm_m=0.25"),
-    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
-    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh", "plant.sinh.rate_per_rad=500",
-     "plant.sinh.torque_scale_nm=0.02"),
+    ("dut.link.test_mass_kg=3.5", "dut.link.mass_arm_m=0.25"),
+    ("dut.spring_kind=sinh",),
+    ("dut.spring_kind=sinh", "plant.sinh.rate_per_rad=500", "plant.sinh.torque_scale_nm=0.02"),
 ], ids=["four-bar-rate", "four-bar-geometry", "load", "sinh", "sinh-changed"])
 def test_figures_follow_the_changed_truth(run_vsa, short_datasheet, changes) -> None:
     run = run_vsa("vsa-datasheet", *short_datasheet, *changes)
     # the sinh preset range is 1.05 rad: the paper's 0.05 % mean repeatability is ~2 motor
     # increments there, so only the four-bar runs must PASS; every run must finish
     assert run.results["outcome"] != "ABORTED", run.results["reason"]
-    if "plant.spring_kind=sinh" not in changes:
+    if "dut.spring_kind=sinh" not in changes:
         assert run.code == 0, run.results["reason"]
     assert_follows_truth(run)
 

@@ -138,8 +138,8 @@ _NOMINAL = vsa.VsaParams()
 class VsaPlantParams(_Section):
     """Everything the simulated VSA-HD needs; `seed` makes the sensor noise repeatable."""
 
-    harmonic_ratio: float = Field(_NOMINAL.harmonic_ratio, ge=2.0)
-    stage_ratio: float = Field(_NOMINAL.stage_ratio, gt=0.0)
+    harmonic_ratio: float = Field(_NOMINAL.harmonic_ratio, ge=2.0, le=500.0)
+    stage_ratio: float = Field(_NOMINAL.stage_ratio, gt=0.0, le=20.0)
     spring_kind: Literal["four_bar", "sinh"] = "four_bar"
     four_bar: FourBarConfig = FourBarConfig()
     sinh: SinhConfig = SinhConfig()

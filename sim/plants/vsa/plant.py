@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, is_dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -67,9 +67,13 @@ class VsaPlant:
 
     axes = AXES
 
-    def __init__(self, params: VsaPlantParams | None = None) -> None:
+    def __init__(self, params: VsaPlantParams | None = None,
+                 drive_torque_limits_nm: tuple[float, float] = (math.inf, math.inf)) -> None:
         self.params = params or VsaPlantParams()
         self.model = self.params.to_model()
+        self.drive_torque_limits_nm = drive_torque_limits_nm
+        """The torque limits (N m) the drives of motor 1 and motor 2 apply to their commands
+        (0x6072): with the amplifier limits, what bounds maximum activation in the truth."""
         self.load = self.params.link.to_load()
         self.time_s = 0.0
         self._n = self.model.harmonic_ratio
@@ -204,8 +208,14 @@ class VsaPlant:
 
     @cached_property
     def datasheet(self) -> vsa.Datasheet:
-        """Table I of the true parameters (computed once)."""
-        return vsa.datasheet(self.model)
+        """Table I of the true parameters within every limit of the simulated hardware: the
+        motors' amplifier and drive torque limits, the springs' rating (computed once)."""
+        model, (drive1, drive2) = self.model, self.drive_torque_limits_nm
+        limited = replace(
+            model,
+            motor1=replace(model.motor1, max_torque_nm=min(model.motor1.max_torque_nm, drive1)),
+            motor2=replace(model.motor2, max_torque_nm=min(model.motor2.max_torque_nm, drive2)))
+        return vsa.datasheet(limited, self.params.spring_torque_limit_nm)
 
     def true_stiffness_nm_per_rad(self, preset_rad: float, load_torque_nm: float = 0.0) -> float:
         """True link stiffness (N m/rad) at preset th2 (rad) under a link load torque (N m)."""

@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 
 from bench.benches.registry import get_bench
+from bench.config import merge
 from bench.session import RunRequest, run_procedure
 from procedures.base import Procedure, RunContext
 from procedures.registry import PROCEDURES, ProcedureEntry
+from procedures.vsa.dut import VsaDutDescription
 from procedures.vsa.position_loop import PositionPid, design_pid
-from procedures.vsa.setup import ActuatorParameters, start_actuator
+from procedures.vsa.setup import ActuatorParameters, setup_of, start_actuator
 from sim.plants.vsa.params import VsaPlantParams
 from sim.plants.vsa.plant import AXES
 
@@ -27,7 +29,26 @@ SHIPPED = tomllib.loads(BENCH.default_config.read_text())
 
 def test_shipped_plant_is_the_plant_models_default() -> None:
     assert BENCH.plant_model is VsaPlantParams
-    assert SHIPPED["plant"] == VsaPlantParams().model_dump(mode="json")
+    plant = merge(BENCH.plant_defaults(VsaDutDescription(**SHIPPED["dut"])), SHIPPED["plant"])
+    assert plant == VsaPlantParams().model_dump(mode="json")
+
+
+def test_every_dut_key_is_a_plant_key_with_the_same_default() -> None:
+    plant = VsaPlantParams().model_dump(mode="json")
+
+    def leaves(document: dict, prefix: str = "") -> dict[str, object]:
+        out: dict[str, object] = {}
+        for key, value in document.items():
+            out.update(leaves(value, f"{prefix}{key}.") if isinstance(value, dict)
+                       else {prefix + key: value})
+        return out
+
+    described = leaves(BENCH.plant_defaults(VsaDutDescription()))
+    simulated = leaves(plant)
+    assert {key: simulated.get(key) for key in described} == described
+    assert "link_damping_nm_s_per_rad" not in described  # simulated hardware only
+    tolerances = set(leaves(VsaDutDescription().model_dump(mode="json"))) - set(described)
+    assert tolerances == {"link.gravity_moment_uncertainty"}  # the description's own
 
 
 def test_nodes_as_built() -> None:
@@ -49,8 +70,9 @@ class _LinkMove(Procedure):
     encoder_rad = math.nan
 
     def run(self, ctx: RunContext) -> None:
-        actuator = start_actuator(ctx, ctx.params)
-        actuator.move_link(0.5, 1.0, ctx.params.link_load().load, mass_hung=True)
+        setup = setup_of(ctx)
+        actuator = start_actuator(ctx, setup)
+        actuator.move_link(0.5, 1.0, setup.link_load().load, mass_hung=True)
         actuator.wait(1.5)
         ctx.prompt("clamp_output", "clamp the output")
         actuator.wait(0.1)
