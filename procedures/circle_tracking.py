@@ -1,7 +1,9 @@
 """circle-tracking: soft against stiffness-maximising slider trajectories on a circle.
 
 The paper's task (Sec. IV): a circle of `radius_mm` about `centre_mm`, counter-clockwise from
-its leftmost point, `n_points` poses one every `dt_s`. Two plans (models.planning): the
+its leftmost point, `n_points` poses one every `dt_s`. Planned before the bus (`prepare`: a
+circle no plan follows inside the limits is bad input), with the [dut] robot or the calibrated
+one. Two plans (models.planning): the
 soft one (base held at mid-travel, least tension with every spring extended by
 `soft_extension_mm`) and the stiff one (maximum stiffness, eq. 10, warm-started point by point
 under the slider speed limit `max_speed_mm_s` of eq. 11 and optionally an acceleration limit);
@@ -17,6 +19,7 @@ removed, as the paper judges the runs: the constant offset comes from the model'
 from __future__ import annotations
 
 import csv
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -34,15 +37,21 @@ from models.planning.trajectory import (
     plan_soft,
     plan_velocity_limited,
 )
-from procedures.base import Measurement, NodeRole, Procedure, ProcedureAbortError, RunContext
+from procedures.base import Measurement, NodeRole, Procedure, RunContext
 from procedures.cable import figures
+from procedures.cable.dut import described_robot
 from procedures.cable.parameters import CablePlanningParameters
 from procedures.cable.rig import SLIDER_NODES, CableRig, FollowRecord, cable_nodes
 from procedures.cable.tracking import TrackingErrors, tracking_errors
 from procedures.reporting import ReportSection, ReportTable
+from protocols.errors import BadInputError
 
 TRAJECTORY_FILE = "planned_trajectories.csv"
 RUNS = ("soft", "stiff")
+
+
+class InfeasibleCircleError(BadInputError):
+    """No plan follows the circle inside the limits (found before the bus)."""
 
 
 class CircleTrackingParameters(CablePlanningParameters):
@@ -115,8 +124,9 @@ class CircleTracking(Procedure):
         Measurement("tracking_margin_offset_removed_mm", "mm", low=0.0,
                     description="the same with each run's mean error removed: the stiff run "
                                 "follows the circle's shape better (paper Sec. IV-C)"),
-        Measurement("stiff_plan_min_stiffness_gain", "", low=1.0,
-                    description="smallest lambda_min of the stiff plan over the soft plan's"),
+        Measurement("stiff_plan_min_stiffness_gain", "",
+                    description="smallest lambda_min of the stiff plan over the soft plan's, "
+                                "as planned (the planning model's, not measured: no limit)"),
     )
 
     @classmethod
@@ -130,31 +140,40 @@ class CircleTracking(Procedure):
         self.records: dict[str, FollowRecord] = {}
         self.errors: dict[str, TrackingErrors] = {}
 
-    def _plan(self, p: CircleTrackingParameters) -> None:
-        path = circle_path(p.n_points, p.radius_m, p.centre_m)
-        objective, limits = MaxStiffness(), p.planning_limits()
-        soft = plan_soft(self.robot, path, objective, dt_s=p.dt_s,
-                         soft_extension_m=p.soft_extension_m, limits=limits)
-        if not soft.converged.all():
-            index = int(np.argmin(soft.converged))
-            raise ProcedureAbortError(f"soft plan: point {index} cannot be held with the base at "
-                                 "mid-travel inside the limits")
-        try:
-            stiff = plan_velocity_limited(
-                self.robot, path, objective, dt_s=p.dt_s, max_speed_m_s=p.max_speed_m_s,
-                max_accel_m_s2=p.max_accel_m_s2,
-                n_starts=p.n_starts, limits=limits)
-        except InfeasiblePlanError as error:
-            raise ProcedureAbortError(f"stiff plan: {error}") from None
-        raw = plan_raw(self.robot, path, objective, dt_s=p.dt_s, limits=limits)
+    def prepare(self, params: CircleTrackingParameters, dut: object) -> None:
+        """Plan soft, stiff and raw with the planner's robot before the bus; a circle no
+        plan follows inside the limits is bad input (InfeasibleCircleError)."""
+        described = described_robot(dut)
+        self.robot = params.robot(described)
+        path = circle_path(params.n_points, params.radius_m, params.centre_m)
+        objective, limits = MaxStiffness(), params.planning_limits(described)
+        circle = (f"the circle of radius {params.radius_mm:g} mm about {params.centre_mm} mm")
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # the outcome is checked instead
+            soft = plan_soft(self.robot, path, objective, dt_s=params.dt_s,
+                             soft_extension_m=params.soft_extension_m, limits=limits)
+            if not soft.converged.all():
+                index = int(np.argmin(soft.converged))
+                raise InfeasibleCircleError(
+                    f"soft plan: point {index} of {circle} cannot be held with the base at "
+                    "mid-travel inside the travel and extension limits")
+            try:
+                stiff = plan_velocity_limited(
+                    self.robot, path, objective, dt_s=params.dt_s,
+                    max_speed_m_s=params.max_speed_m_s, max_accel_m_s2=params.max_accel_m_s2,
+                    n_starts=params.n_starts, limits=limits)
+            except InfeasiblePlanError as error:
+                raise InfeasibleCircleError(
+                    f"stiff plan: {circle} cannot be followed within the slider speed limit "
+                    f"of {params.max_speed_mm_s:g} mm/s and the extension limits ({error})"
+                    ) from None
+            raw = plan_raw(self.robot, path, objective, dt_s=params.dt_s, limits=limits)
         self.plans = {"soft": soft, "stiff": stiff, "raw": raw}
 
     def run(self, ctx: RunContext) -> None:
-        """Plan, write the plans, follow soft then stiff, compare."""
+        """Write the plans, follow soft then stiff, compare."""
         p: CircleTrackingParameters = ctx.params
-        self.robot = p.robot()
-        rig = CableRig(ctx, self.robot, p.rig_settings(), use_tracker=True)
-        self._plan(p)
+        rig = CableRig(ctx, self.robot, p.rig_settings(described_robot(ctx.dut)), use_tracker=True)
         write_trajectories(ctx.output_path(TRAJECTORY_FILE), self.plans)
         ctx.progress(0.05, "planned")
         rig.enable()

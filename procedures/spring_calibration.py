@@ -7,9 +7,11 @@ from `extension_min_mm` to `extension_max_mm` (nominal model) and back down, and
 the force and the slider positions are averaged over `average_s` after `settle_s`. With the
 end-effector fixed, the cable length rho = l_i1 + l_i2 + |p_i - x| (nominal geometry) moves
 with l_i1 alone, and the line fit of force against rho gives the rate (N/mm) and rest length
-(mm) with 95 % intervals (procedures.cable.spring_fit). The result is written to the run
-folder as `calibration.json` (procedures.cable.calibration), which stiffness-modulation and
-circle-tracking take as `calibration_file`.
+(mm) with 95 % intervals (procedures.cable.spring_fit). The rest lengths are fitted in the
+described geometry: their intervals carry the frame's vertex tolerance ([dut]
+vertex_tolerance_m) and the clamp pose's uncertainty, which shift every length alike. The
+result is written to the run folder as `calibration.json` (procedures.cable.calibration), which
+stiffness-modulation and circle-tracking take as `calibration_file`.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from models.cable_robot import CableRobotParams, cable_lengths, l1_for_extension
 from procedures.base import Measurement, NodeRole, Procedure, ProcedureParameters, RunContext
 from procedures.cable import figures
 from procedures.cable.calibration import FILENAME, CalibratedSprings, triple
+from procedures.cable.dut import CableRobotDutDescription, described_robot
 from procedures.cable.rig import CableRig, RigSettings, cable_nodes
 from procedures.cable.spring_fit import SpringFit, fit_spring
 from procedures.reporting import ReportSection, ReportTable
@@ -63,9 +66,11 @@ class SpringCalibrationParameters(ProcedureParameters):
             return None
         return np.asarray(self.clamp_position_mm, dtype=float) * 1e-3
 
-    def rig_settings(self) -> RigSettings:
-        """The rig's guard and monitor settings (SI)."""
-        return RigSettings(self.guard_margin_mm * 1e-3, tracker_max_gap_s=self.tracker_max_gap_s)
+    def rig_settings(self, dut: CableRobotDutDescription) -> RigSettings:
+        """The rig's guard and monitor settings (SI); over-extension within the described
+        rest-length tolerance of the maximum."""
+        return RigSettings(self.guard_margin_mm * 1e-3, tracker_max_gap_s=self.tracker_max_gap_s,
+                           over_extension_margin_m=dut.rest_length_tolerance_m)
 
     @model_validator(mode="after")
     def _range_ordered(self) -> Self:
@@ -112,13 +117,19 @@ class SpringCalibration(Procedure):
         self.steps: list[CalibrationStep] = []
         self.fits: list[SpringFit] = []
         self.clamp_m: NDArray[np.float64] | None = None
+        self.clamp_stderr_m = 0.0
+        """Standard error of the clamp pose as the tracker saw it (m, the larger axis)."""
         self.nominal = CableRobotParams()
+        self.vertex_tolerance_m = 0.0
         self.file_name = ""
 
     def run(self, ctx: RunContext) -> None:
         """Clamp, then every cable up and down, fits and the calibration file."""
         p: SpringCalibrationParameters = ctx.params
-        rig = CableRig(ctx, self.nominal, p.rig_settings(), use_tracker=p.clamp_position_mm is None,
+        dut = described_robot(ctx.dut)
+        self.nominal, self.vertex_tolerance_m = dut.to_model(), dut.vertex_tolerance_m
+        rig = CableRig(ctx, self.nominal, p.rig_settings(dut),
+                       use_tracker=p.clamp_position_mm is None,
                        extra_signals=("cable", "set_extension_m"))
         rig.enable()
         clamp_m = self._clamp(ctx, rig, p)
@@ -134,7 +145,8 @@ class SpringCalibration(Procedure):
         ctx.prompt("clamp_end_effector", "Clamp the end-effector where it stands")
         clamp_m = p.clamp_position_m
         if clamp_m is None:
-            clamp_m = rig.hold(p.pose_average_s).pose_m
+            window = rig.hold(p.pose_average_s)
+            clamp_m, self.clamp_stderr_m = window.pose_m, float(np.max(window.pose_stderr_m))
         self.clamp_m = rig.guard.clamp_m = clamp_m
         ctx.progress(0.02, "clamped")
         return clamp_m
@@ -176,7 +188,8 @@ class SpringCalibration(Procedure):
             up = {s.set_extension_mm: s.force_n for s in steps if s.direction == "up"}
             down = {s.set_extension_mm: s.force_n for s in steps if s.direction == "down"}
             fit = fit_spring(cable, [s.length_mm for s in steps], [s.force_n for s in steps],
-                             [up[e] for e in down], list(down.values()))
+                             [up[e] for e in down], list(down.values()),
+                             self.length_uncertainty_mm())
             self.fits.append(fit)
             ctx.fit(f"spring_{cable}", fit)
             ctx.measure(f"spring_rate_{cable}", fit.spring_rate_n_per_mm)
@@ -195,6 +208,13 @@ class SpringCalibration(Procedure):
         calibration.write(path)
         self.file_name = path.name
         ctx.progress(1.0, "done")
+
+    def length_uncertainty_mm(self) -> float:
+        """Standard uncertainty (mm) of a constant error of the computed cable lengths: the
+        frame's vertices within the described tolerance (95 %) of their drawn positions, and
+        the clamp pose's standard error from the tracker (procedures.cable.spring_fit)."""
+        geometry = self.vertex_tolerance_m / 1.96
+        return 1e3 * math.hypot(geometry, self.clamp_stderr_m)
 
     def report_sections(self) -> tuple[ReportSection, ...]:
         """Fit table and force-length plots of each cable."""

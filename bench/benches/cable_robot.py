@@ -7,6 +7,10 @@ motion-capture tracker is not a CAN node: an in-process simulated run hands the 
 `sim.plants.cable.tracker_source.SimulatedTracker` on the plant as node "tracker"
 (`Simulation.served`).
 
+[dut] (procedures.cable.dut.CableRobotDutDescription) is the nominal robot with its tolerances;
+its geometry, springs and limits default [plant.robot], which the shipped config overrides with
+the robot as built.
+
 Seeds: the run's `sim.seed` and the seeds in [plant] (`seed`, `tracker.seed`) together seed
 the plant's random streams, so the same config and `--seed` repeat a run exactly.
 """
@@ -19,6 +23,7 @@ from bench.benches.registry import BenchDefinition, Simulation
 from bench.benches.simulation import mixed_seed, simulated_bench
 from bench.config import RunConfig
 from procedures.base import NodeRole
+from procedures.cable.dut import CableRobotDutDescription, plant_defaults
 from sim.plants.cable.params import CablePlantParams
 from sim.plants.cable.plant import CablePlant
 from sim.plants.cable.tracker_source import SimulatedTracker
@@ -55,4 +60,6 @@ BENCH = BenchDefinition(
     plant_model=CablePlantParams,
     build_sim=build_cable_robot,
     served_roles={TRACKER_NODE: NodeRole.TRACKER},
+    dut_model=CableRobotDutDescription,
+    plant_defaults=plant_defaults,
 )

@@ -7,8 +7,8 @@ spring-calibration writes `calibration.json` into its run folder:
      "rest_length_mm": [l01, l02, l03], "rest_length_ci95_mm": [[lo, hi], ...]}
 
 Given as `calibration_file` to stiffness-modulation or circle-tracking, it replaces the
-nominal spring rates and rest lengths of the planner's `CableRobotParams` (geometry and
-limits stay nominal); the planner, the command guard and the monitors then all use it.
+described spring rates and rest lengths ([dut]) of the planner's `CableRobotParams` (geometry
+and limits stay as described); the planner, the command guard and the monitors then all use it.
 """
 
 from __future__ import annotations
@@ -19,10 +19,15 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from models.cable_robot import CableRobotParams
-from procedures.base import ProcedureAbortError
+from procedures.cable.dut import CableRobotDutDescription
+from protocols.errors import BadInputError
 
 FORMAT = "stiffbench-cable-springs/1"
 FILENAME = "calibration.json"
+
+class CalibrationFileError(BadInputError):
+    """A calibration file that cannot be read or holds no usable springs (before the bus)."""
+
 
 Triple = tuple[float, float, float]
 Interval = tuple[float, float]
@@ -72,7 +77,7 @@ class CalibratedSprings:
 
     @classmethod
     def read(cls, path: Path) -> CalibratedSprings:
-        """Read a calibration file; ProcedureAbortError naming the file when it is unusable."""
+        """Read a calibration file; CalibrationFileError naming the file when it is unusable."""
         try:
             document = json.loads(path.read_text(encoding="utf-8"))
             if document.get("format") != FORMAT:
@@ -82,16 +87,28 @@ class CalibratedSprings:
             rate_intervals = tuple(interval(ci) for ci in document["spring_rate_ci95_n_per_mm"])
             rest_intervals = tuple(interval(ci) for ci in document["rest_length_ci95_mm"])
         except (OSError, ValueError, KeyError, TypeError) as error:
-            raise ProcedureAbortError(f"calibration file '{path}': {error}") from None
+            raise CalibrationFileError(f"calibration file '{path}': {error}") from None
         if len(rates) != 3 or len(rest_lengths) != 3 or min(rates) <= 0:
-            raise ProcedureAbortError(f"calibration file '{path}': needs three positive spring "
+            raise CalibrationFileError(f"calibration file '{path}': needs three positive spring "
                                       "rates and three rest lengths")
         return cls(triple(rates), rate_intervals, triple(rest_lengths), rest_intervals)
 
 
-def planner_params(calibration_file: Path | None) -> CableRobotParams:
-    """The planner's robot: nominal, with the calibrated springs when a file is given."""
-    nominal = CableRobotParams()
+def planner_params(described: CableRobotParams, calibration_file: Path | None
+                   ) -> CableRobotParams:
+    """The planner's robot: the described one, with the calibrated springs when a file is
+    given."""
     if calibration_file is None:
-        return nominal
-    return CalibratedSprings.read(calibration_file).apply(nominal)
+        return described
+    return CalibratedSprings.read(calibration_file).apply(described)
+
+
+def extension_uncertainty_m(dut: CableRobotDutDescription, calibration_file: Path | None
+                            ) -> float:
+    """How far (m) a spring extension computed with the planner's robot may be off: the
+    widest half interval of the calibrated rest lengths, or the description's rest-length
+    tolerance without a calibration."""
+    if calibration_file is None:
+        return dut.rest_length_tolerance_m
+    calibration = CalibratedSprings.read(calibration_file)
+    return 1e-3 * max(0.5 * (high - low) for low, high in calibration.rest_length_ci95_mm)

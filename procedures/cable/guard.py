@@ -24,16 +24,18 @@ class ExtensionGuard:
 
     travel_m: (min, max) slider position; max_step_m: largest change of any slider between
     two consecutive commands; margin_m: distance kept from slack (0) and from the maximum
-    spring extension.
+    spring extension; upper_margin_m, when larger, the distance kept from the maximum (the
+    over-extension monitor's, which counts the model's uncertainty).
     """
 
     def __init__(self, params: CableRobotParams, travel_m: tuple[float, float],
                  max_step_m: float, margin_m: float, start_m: ArrayLike,
-                 pose_guess_m: ArrayLike = (0.0, 0.0)) -> None:
+                 pose_guess_m: ArrayLike = (0.0, 0.0), upper_margin_m: float = 0.0) -> None:
         self.params = params
         self.travel_m = travel_m
         self.max_step_m = max_step_m
-        self.extension_range_m = (margin_m, params.max_spring_extension_m - margin_m)
+        self.extension_range_m = (margin_m, params.max_spring_extension_m
+                                  - max(margin_m, upper_margin_m))
         self.clamp_m: Array | None = None
         """Clamp pose (m) while the end-effector is clamped, else None."""
         self.last_m = np.asarray(start_m, dtype=float).copy()

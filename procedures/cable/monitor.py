@@ -2,7 +2,9 @@
 
 Spring extensions from the measured slider positions and the end-effector pose (the clamp pose
 while clamped, else the tracker's last valid frame), through the planner's model: a cable at
-or below `slack_extension_m` is slack, one above the model's maximum is over-extended. The
+or below `slack_extension_m` is slack, one within `over_extension_margin_m` (the model's
+uncertainty of an extension: the described rest-length tolerance, or the calibration's
+interval) of the maximum is over-extended, so the monitor names it before the spring is. The
 tracker's frames go through `drivers.tracker.DropoutDetector`. Each ends the run with a
 ProcedureAbortError naming what was seen.
 """
@@ -23,9 +25,11 @@ class CableMonitor:
     """Slack, over-extension and tracker-dropout checks (thresholds in m and s)."""
 
     def __init__(self, params: CableRobotParams, tracker_max_gap_s: float,
-                 slack_extension_m: float = 0.0) -> None:
+                 slack_extension_m: float = 0.0, over_extension_margin_m: float = 0.0) -> None:
         self.params = params
         self.slack_extension_m = slack_extension_m
+        self.over_extension_m = params.max_spring_extension_m - over_extension_margin_m
+        """Model extension (m) from which a cable counts as over-extended."""
         self.dropouts = DropoutDetector(tracker_max_gap_s)
 
     def tracker_frame(self, sample: TrackerSample) -> None:
@@ -44,8 +48,10 @@ class CableMonitor:
             if e <= self.slack_extension_m:
                 raise ProcedureAbortError(f"cable {i} slack: spring extension {e * 1e3:.1f} mm "
                                      f"from the measured sliders and end-effector pose")
-            if e >= self.params.max_spring_extension_m:
-                raise ProcedureAbortError(f"cable {i} over-extended: spring extension "
-                                     f"{e * 1e3:.1f} mm >= "
-                                     f"{self.params.max_spring_extension_m * 1e3:g} mm")
+            if e >= self.over_extension_m:
+                maximum = self.params.max_spring_extension_m
+                raise ProcedureAbortError(
+                    f"cable {i} over-extended: spring extension {e * 1e3:.1f} mm from the "
+                    f"model, within its uncertainty ({(maximum - self.over_extension_m) * 1e3:.1f}"
+                    f" mm) of the {maximum * 1e3:g} mm the spring allows")
         return extensions

@@ -11,7 +11,8 @@ from pydantic import Field, FilePath
 from models.cable_robot import CableRobotParams
 from models.planning.limits import PlanningLimits
 from procedures.base import ProcedureParameters
-from procedures.cable.calibration import planner_params
+from procedures.cable.calibration import extension_uncertainty_m, planner_params
+from procedures.cable.dut import CableRobotDutDescription
 from procedures.cable.rig import RigSettings
 
 
@@ -34,10 +35,12 @@ class CablePlanningParameters(ProcedureParameters):
     """A spring-calibration file; None plans with the nominal springs."""
     slack_margin_mm: float = Field(2.0, ge=0.5, lt=50.0)
     """The planner keeps every spring extended by at least this."""
-    extension_margin_mm: float = Field(8.0, ge=0.5, lt=50.0)
-    """The planner keeps every spring this far below its maximum extension: room for the
-    difference between model and robot and for the tracking error, which the over-extension
-    monitor sees as extension."""
+    extension_margin_mm: float = Field(5.0, ge=0.5, lt=50.0)
+    """The planner keeps every spring this much further below its maximum extension than the
+    model's uncertainty of an extension (`extension_uncertainty_m`: 5 mm on the described
+    springs, the calibration's interval on calibrated ones): room for the end-effector's lag
+    behind its equilibrium in moves and tracking, which the over-extension monitor sees as
+    extension."""
     guard_margin_mm: float = Field(1.0, ge=0.0, lt=50.0)
     """No command whose predicted extension is this close to slack or the maximum is sent."""
     slack_extension_mm: float = Field(-5.0, ge=-50.0, lt=50.0)
@@ -55,16 +58,25 @@ class CablePlanningParameters(ProcedureParameters):
         """`move_speed_mm_s` in m/s."""
         return self.move_speed_mm_s * 1e-3
 
-    def robot(self) -> CableRobotParams:
-        """The planner's robot: nominal, or with the calibrated springs."""
-        return planner_params(self.calibration_file)
+    def robot(self, dut: CableRobotDutDescription) -> CableRobotParams:
+        """The planner's robot: the described one ([dut]), or with the calibrated springs."""
+        return planner_params(dut.to_model(), self.calibration_file)
 
-    def planning_limits(self) -> PlanningLimits:
-        """The planner's margins."""
+    def planning_limits(self, dut: CableRobotDutDescription) -> PlanningLimits:
+        """The planner's margins: `slack_margin_mm` above slack, `extension_margin_mm` and
+        the model's uncertainty below the maximum extension."""
         return ExtensionLimits(extension_margin_m=self.slack_margin_mm * 1e-3,
-                               max_extension_margin_m=self.extension_margin_mm * 1e-3)
+                               max_extension_margin_m=self.extension_margin_mm * 1e-3
+                               + self.extension_uncertainty_m(dut))
 
-    def rig_settings(self) -> RigSettings:
-        """The rig's guard and monitor settings."""
+    def rig_settings(self, dut: CableRobotDutDescription) -> RigSettings:
+        """The rig's guard and monitor settings; the monitor counts a cable as over-extended
+        within the planner's model's uncertainty (extension_uncertainty_m) of the maximum,
+        where the true extension may already be the maximum."""
         return RigSettings(self.guard_margin_mm * 1e-3, self.slack_extension_mm * 1e-3,
-                           self.tracker_max_gap_s)
+                           self.tracker_max_gap_s, self.extension_uncertainty_m(dut))
+
+    def extension_uncertainty_m(self, dut: CableRobotDutDescription) -> float:
+        """How far (m) a spring extension from the planner's model may be off: the widest
+        calibrated rest-length half interval, or the description's rest-length tolerance."""
+        return extension_uncertainty_m(dut, self.calibration_file)

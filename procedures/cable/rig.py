@@ -49,21 +49,26 @@ SPEED_RESERVE = 0.95
 class RigSettings:
     """Safety settings of a rig: guard margin (m) from slack and maximum extension, the
     measured extension (m) at or below which a cable counts as slack (see
-    CablePlanningParameters.slack_extension_mm), the longest tracker gap (s)."""
+    CablePlanningParameters.slack_extension_mm), the longest tracker gap (s), and how far
+    (m) below the maximum extension the monitor already counts a cable as over-extended (the
+    model's uncertainty of an extension, so that the monitor names it before the spring)."""
 
     guard_margin_m: float = 0.001
     slack_extension_m: float = -0.005
     tracker_max_gap_s: float = 0.1
+    over_extension_margin_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class Window:
-    """Averages over a hold: sliders (6,) (m), force (N), tracked pose (2,) (m), frames."""
+    """Averages over a hold: sliders (6,) (m), force (N), tracked pose (2,) (m) with its
+    standard error (2,) (m, from the frames' scatter; NaN under two frames), frames."""
 
     sliders_m: Array
     force_n: float
     pose_m: Array
     frames: int
+    pose_stderr_m: Array
 
 
 @dataclass(frozen=True)
@@ -102,9 +107,11 @@ class CableRig:
         speed_m_s = min(s.slider_limits.max_speed_m_s for s in self.sliders)
         self.max_speed_m_s = speed_m_s
         self.guard = ExtensionGuard(params, (low, high), speed_m_s * ctx.cycle_period_s,
-                                    settings.guard_margin_m, self.positions_m())
+                                    settings.guard_margin_m, self.positions_m(),
+                                    upper_margin_m=settings.over_extension_margin_m)
         self.monitor = CableMonitor(params, settings.tracker_max_gap_s,
-                                    settings.slack_extension_m)
+                                    settings.slack_extension_m,
+                                    settings.over_extension_margin_m)
         self.target_m = self.positions_m()
         self.pose_m: Array | None = None
         """Last valid tracked end-effector position (m), None before the first one."""
@@ -206,7 +213,9 @@ class CableRig:
         self._collect = False
         frames = np.array(self._frames).reshape(-1, 3)
         pose = frames[:, 1:].mean(axis=0) if len(frames) else np.full(2, math.nan)
-        return Window(sliders / cycles, forces / cycles, pose, len(frames))
+        stderr = (frames[:, 1:].std(axis=0, ddof=1) / math.sqrt(len(frames))
+                  if len(frames) > 1 else np.full(2, math.nan))
+        return Window(sliders / cycles, forces / cycles, pose, len(frames), stderr)
 
     def follow(self, times_s: ArrayLike, sliders_m: ArrayLike, poses_m: ArrayLike,
                on_progress: Callable[[float], None] | None = None) -> FollowRecord:

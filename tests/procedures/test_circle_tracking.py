@@ -9,6 +9,7 @@ path). Default friction and disturbance throughout.
 from __future__ import annotations
 
 import csv
+import re
 
 import pytest
 
@@ -64,3 +65,36 @@ def test_slack_cable_and_tracker_dropout_abort_to_a_safe_state(
     assert run.results["reason"].startswith(reason)
     assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
     assert "sim_truth" in run.results
+
+
+@pytest.mark.parametrize(("sets", "problem"), [
+    (("procedure.radius_mm=150.0",), "circle of radius 150 mm"),
+    (("procedure.centre_mm=[500.0, 500.0]",), "circle of radius 60 mm about (500.0, 500.0)"),
+    (("procedure.max_speed_mm_s=0.01",), "slider speed limit of 0.01 mm/s"),
+], ids=["too-large", "outside", "too-slow"])
+def test_a_circle_no_plan_follows_is_bad_input_before_the_bus(
+        run_cable, tmp_path, recwarn, sets: tuple[str, ...], problem: str) -> None:
+    from protocols.errors import BadInputError
+    with pytest.raises(BadInputError, match=re.escape(problem)) as error:
+        run_cable("circle-tracking", *SHORT, *sets)
+    assert "\n" not in str(error.value)
+    assert not [p for p in tmp_path.iterdir() if p.is_dir()]  # no run folder
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+OFF_DESCRIPTION = ("plant.robot.spring_rate_n_per_m=[40.0, 65.0, 80.0]",
+                   "plant.robot.rest_length_m=[0.695, 0.706, 0.694]")
+"""A robot further from its description: spring 1 5 mm shorter and 13 % softer."""
+
+
+def test_a_robot_off_its_description_is_stopped_by_the_monitor_naming_the_spring(
+        run_cable) -> None:
+    # the plans keep the model's uncertainty (5 mm on the described rest lengths) below the
+    # limit and the monitor stops within it: the run's reason is the monitor's, naming the
+    # spring, never the plant's device fault (the sliders' stop that follows may still take
+    # the true spring to its limit: the drives can end in FAULT, which is not checked here)
+    run = run_cable("circle-tracking", *SHORT, *OFF_DESCRIPTION)
+    reason = run.results["reason"]
+    assert "device fault" not in reason, reason
+    if run.code == 3:
+        assert reason.startswith("cable 1 over-extended: spring extension"), reason

@@ -3,8 +3,12 @@ predicted stiffness checked against the plant's truth, and a lost axis aborting 
 
 Tolerances: the perturbation measurement of K is limited by the casters' stiction (0.12 N
 against forces of 0.2-0.5 N) and the random disturbance, so measured K is held to 15 % of the
-true K (Frobenius norm) where every perturbation force could be applied and to 25 % where the
-extension limits left out some directions; the model's own K (nominal springs) is within 10 %.
+true K (Frobenius norm) and every judged figure (and the isotropy) to its measured 95 %
+interval, widened by half the half interval; the model's own K (described springs) is within
+10 %. K must be identified in at least five of the six configurations (the perturbation forces
+are chosen so that they are; one that is not says which spring forbids them), whatever
+optimiser path the plans took: the assertions are on physics, not on one optimiser's
+configuration (issue 8, defect 9).
 """
 
 from __future__ import annotations
@@ -15,8 +19,10 @@ import pytest
 from procedures.cable.rig import SLIDER_NODES
 from protocols.cia402 import State
 
-QUICK = ("procedure.settle_s=0.5", "procedure.average_s=0.5", "procedure.move_speed_mm_s=40.0")
-"""Half the default settle and averaging times, faster moves between configurations."""
+QUICK = ("procedure.settle_s=0.5", "procedure.average_s=0.5", "procedure.move_speed_mm_s=40.0",
+         "procedure.perturbation_directions=6")
+"""Half the default settle and averaging times, six perturbation forces instead of eight,
+faster moves between configurations."""
 
 
 def true_stiffness(results: dict, sliders_mm: list[float]) -> np.ndarray:
@@ -33,26 +39,81 @@ def relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
 
+def true_objective(objective: str, k: np.ndarray) -> float:
+    """The paper's measure of K (N/mm) for an objective (direction: the major axis against
+    the default 90 deg), in the unit of the measurement ((N/mm)^2 for the maximum)."""
+    lam, vectors = np.linalg.eigh(k)
+    if objective == "isotropy":
+        return float(lam[1] / lam[0])
+    if objective == "direction":
+        return float(abs(vectors[1, 1]))
+    return float(lam[0] ** 2 * lam[1] ** 2 / (lam[0] ** 2 + lam[1] ** 2))
+
+
+def consistent(value: float, interval: tuple[float, float], truth: float) -> bool:
+    """The value inside its 95 % interval and the truth inside it widened by half the half
+    interval on each side (about 99.7 % for a normal error: six configurations' 95 %
+    intervals would all cover the truth in only 74 % of seeds)."""
+    low, high = interval
+    margin = 0.25 * (high - low)
+    return low - margin <= truth <= high + margin and low <= value <= high
+
+
 def test_base_reconfiguration_reaches_isotropy_and_the_plant_confirms_the_stiffness(
         run_cable, check_configuration) -> None:
     run = run_cable("stiffness-modulation", *QUICK)
-    assert run.code == 0, run.results["reason"]
-    assert run.measured("isotropy_base_reconfiguration") == pytest.approx(1.0, abs=0.01)
-    assert run.measured("isotropy_tension_only") > 1.05  # the fixed base cannot
-    assert run.measured("max_stiffness_base_reconfiguration") > \
-        run.measured("max_stiffness_tension_only")
+    assert run.results["outcome"] != "ABORTED", run.results["reason"]
     checks = run.results["fits"]
     assert len(checks) == 6
+    planned = {key: check["objective_value"] for key, check in checks.items()}
+    assert planned["isotropy_base_reconfiguration"] == pytest.approx(1.0, abs=0.01)
+    assert planned["isotropy_tension_only"] > 1.05  # the fixed base cannot
+    assert planned["max_stiffness_base_reconfiguration"] > planned["max_stiffness_tension_only"]
+    identified = 0
     for key, check in checks.items():
         check_configuration(check["sliders_mm"], check["pose_mm"])
+        verdict = run.results["measurements"].get(key)
+        if not check["identified"]:  # not measured (nothing applied), and it says why
+            assert verdict is None and "forbids them" in check["not_measured"], key
+            assert run.results["not_measured"][key]["reason"] == check["not_measured"]
+            assert not check["perturbation_forces_n"], key
+            continue
         truth = true_stiffness(run.results, check["measured_sliders_mm"])
         assert relative(np.array(check["predicted_k_n_per_mm"]), truth) < 0.10, key
-        measured = np.array(check["measured_k_n_per_mm"])
-        assert relative(measured, truth) < (0.15 if check["complete"] else 0.25), key
-    assert sum(check["complete"] for check in checks.values()) >= 2
+        identified += 1
+        assert len(check["perturbation_forces_n"]) >= 2, key
+        assert relative(np.array(check["measured_k_n_per_mm"]), truth) < 0.15, key
+        assert consistent(check["measured_isotropy"], check["measured_isotropy_ci95"],
+                          true_objective("isotropy", truth)), key
+        if verdict is None:  # identified, but the objective not judged: it says why
+            assert check["not_measured"], key
+            assert run.results["not_measured"][key]["reason"] == check["not_measured"]
+            continue
+        # the verdict is the bench's figure, consistent with the plant's truth within its
+        # interval, judged against what the plan can reach
+        value, interval = check["measured_objective_value"], check["measured_objective_ci95"]
+        assert verdict["value"] == value  # the bench's, not the plan's
+        assert consistent(value, interval, true_objective(check["objective"], truth)), key
+        low, high = interval
+        achievable = check["objective_value"] * (1e-6 if check["objective"] == "max-stiffness"
+                                                 else 1.0)
+        if check["objective"] == "isotropy":
+            assert verdict["high"] == pytest.approx(1.01 * achievable + value - low)
+            assert verdict["passed"] == (low <= 1.01 * achievable)
+        else:
+            assert verdict["low"] == pytest.approx(0.99 * achievable - (high - value))
+            assert verdict["passed"] == (high >= 0.99 * achievable)
+    assert identified >= 5  # K identified in most configurations, whatever the plans
     report = (run.folder / "report.html").read_text()
     assert "Stiffness modulation" in report and "data:image/png" in report
     assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
+
+
+def test_a_pose_outside_the_workspace_is_bad_input_before_the_bus(run_cable, tmp_path) -> None:
+    from protocols.errors import BadInputError
+    with pytest.raises(BadInputError, match="no slider configuration holds the pose"):
+        run_cable("stiffness-modulation", "procedure.pose_mm=[400.0, 0.0]")
+    assert not [p for p in tmp_path.iterdir() if p.is_dir()]
 
 
 @pytest.mark.parametrize(("fault", "reason"), [
