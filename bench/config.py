@@ -1,12 +1,13 @@
 """Run configuration: TOML files, `--set dotted.key=value` overrides, pydantic validation.
 
-A run's document has the sections [bench], [nodes.NAME], [dut], [plant], [procedure] and [sim].
-The shipped default of the bench (bench/configs/NAME.toml) is the base; a user's config file is
-merged over it, then every `--set` in order. [dut] (the device under test as its description
-gives it: what procedures may assume) is validated by the bench's DUT model, and it fills the
-defaults of [plant] (the simulated hardware), which the bench's plant model validates; a key
-given in [plant] makes the simulated plant differ from the description. [procedure] is
-validated by the procedure's parameter model, each [nodes.NAME] by the model of its `kind`.
+A run's document has the sections [bench], [nodes.NAME], [dut], [plant], [procedure], [sim],
+[run] (who and what: DUT serial, operator, station) and [limits] (bench.limits). The shipped
+default of the bench (bench/configs/NAME.toml) is the base; a user's config file is merged over
+it, then every `--set` in order. [dut] (the device under test as its description gives it:
+what procedures may assume) is validated by the bench's DUT model, and it fills the defaults
+of [plant] (the simulated hardware), which the bench's plant model validates; a key given in
+[plant] makes the simulated plant differ from the description. [procedure] is validated by
+the procedure's parameter model, each [nodes.NAME] by the model of its `kind`.
 Every error is one line naming the key and the value.
 """
 
@@ -29,7 +30,7 @@ from sim.faults import FaultKind
 
 Model = TypeVar("Model", bound=BaseModel)
 
-SECTIONS = ("bench", "nodes", "dut", "plant", "procedure", "sim")
+SECTIONS = ("bench", "nodes", "dut", "plant", "procedure", "sim", "run", "limits")
 
 
 class ConfigError(BadInputError):
@@ -90,6 +91,19 @@ PlantDefaults = Callable[[Any], Mapping[str, Any]]
 """The [plant] defaults a bench derives from its validated [dut] (a document, not validated)."""
 
 
+class RunSection(StrictModel):
+    """[run]: what the run is about, recorded in results.json, the report and the index."""
+
+    dut: str = ""
+    """Serial number (or name) of the device under test; `--dut` sets it."""
+    operator: str = ""
+    """Who ran it; `--operator` sets it."""
+    station: str = ""
+    """Which bench or lab station it ran on."""
+    sweep: str = ""
+    """The sweep the run is a point of (`bench sweep` sets it); "" for a run of its own."""
+
+
 class OpenSection(BaseModel):
     """A section nobody validates in this context (e.g. [procedure] under `bench sim`)."""
 
@@ -107,6 +121,9 @@ class RunConfig:
     sim: SimSection
     dut: BaseModel = field(default_factory=NoDeviceDescription)
     """The device under test as described ([dut]): what procedures may assume."""
+    run: RunSection = field(default_factory=RunSection)
+    limits: Mapping[str, Any] = field(default_factory=dict)
+    """The [limits] table as written; bench.limits validates it against the procedure."""
 
     def to_document(self) -> dict[str, Any]:
         """The effective configuration as a plain TOML-ready dict (defaults filled in)."""
@@ -115,7 +132,7 @@ class RunConfig:
         return {"bench": dump(self.bench),
                 "nodes": {name: dump(node) for name, node in self.nodes.items()},
                 "dut": dump(self.dut), "plant": dump(self.plant), "procedure": dump(self.procedure),
-                "sim": dump(self.sim)}
+                "sim": dump(self.sim), "run": dump(self.run), "limits": dict(self.limits)}
 
     def to_toml(self) -> str:
         """The effective configuration as TOML text."""
@@ -236,9 +253,18 @@ def validate(document: Mapping[str, Any], *, plant_model: type[BaseModel],
         procedure=validate_section(procedure_model, document.get("procedure", {}), "procedure"),
         sim=validate_section(SimSection, document.get("sim", {}), "sim"),
         dut=dut,
+        run=validate_section(RunSection, document.get("run", {}), "run"),
+        limits=_limits_table(document.get("limits", {})),
     )
     _check_faults_name_nodes(config)
     return config
+
+
+def _limits_table(limits: object) -> Mapping[str, Any]:
+    """[limits] as a table (its keys are checked against the procedure by bench.limits)."""
+    if not isinstance(limits, Mapping):
+        raise ConfigError(f"'limits' = {limits!r}: must be a table")
+    return dict(limits)
 
 
 def _check_faults_name_nodes(config: RunConfig) -> None:

@@ -311,10 +311,10 @@ class StiffnessModulation(Procedure):
             ctx.not_measured(key, check.not_measured)
             return
         scale = MAX_STIFFNESS_SCALE if check.objective == "max-stiffness" else 1.0
-        ctx.measure(key, check.measured_objective_value,
-                    limits(check.objective, scale * check.objective_value,
-                           check.measured_objective_value, check.measured_objective_ci95,
-                           p.objective_tolerance))
+        ctx.measure(key, check.measured_objective_value, check.measured_objective_ci95,
+                    limits=limits(check.objective, scale * check.objective_value,
+                                  check.measured_objective_value, check.measured_objective_ci95,
+                                  p.objective_tolerance))
 
     def _apply(self, ctx: RunContext, rig: CableRig, force_n: np.ndarray) -> None:
         ctx.prompt(f"apply_force:{force_n[0]:.6g},{force_n[1]:.6g}",
@@ -427,12 +427,15 @@ class StiffnessModulation(Procedure):
                 plan.pose_m, plan.stiffness_n_per_m,
                 None if fit is None else fit.stiffness_n_per_m,
                 None if fit is None else fit.unloaded_pose_m))
-        table = ReportTable(("objective / mode", "l11", "l21", "l31", "l12", "l22", "l32",
-                             "lambda1 (N/mm)", "lambda2 (N/mm)", "planned",
-                             "measured lambda1", "measured lambda2", "measured",
-                             "measured 95 %", "K error", "measurement"),
-                            tuple(rows), "slider positions in mm; planned: what the planning "
-                                         "model achieves; measured: the bench's, judged")
+        table = ReportTable(("objective / mode", "l11 (mm)", "l21 (mm)", "l31 (mm)",
+                             "l12 (mm)", "l22 (mm)", "l32 (mm)", "lambda1 (N/mm)",
+                             "lambda2 (N/mm)", "planned (1 or (N/mm)^2)",
+                             "measured lambda1 (N/mm)", "measured lambda2 (N/mm)",
+                             "measured (1 or (N/mm)^2)", "measured 95 % interval",
+                             "K error (relative)", "measurement"),
+                            tuple(rows), "planned slider positions and stiffness (planned: "
+                            "what the planning model achieves), and the stiffness measured "
+                            "there (measured: the bench's, judged)")
         caption = (f"planned configurations to scale: cable anchors (blue squares), pulleys "
                    f"(red circles), predicted stiffness ellipse (red, "
                    f"{figures.ELLIPSE_MM_PER_N_PER_MM:g} mm per N/mm) with its major (green) "

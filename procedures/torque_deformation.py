@@ -45,13 +45,16 @@ class TorqueDeformationParameters(ActuatorParameters, SweepSchedule):
 
 
 def measure_deformation(ctx: RunContext, result: DeformationResult, tolerance: float) -> None:
-    """Take the torque-deformation measurements and store the spring fit; fail the run where
-    the fitted model and the model-free local fits disagree beyond `tolerance` (relative)."""
-    ctx.measure("sigma_max_unloaded", result.at(result.preset_max_rad).unloaded_nm_per_rad)
-    ctx.measure("sigma_min_unloaded", result.at(0.0).unloaded_nm_per_rad)
+    """Take the torque-deformation measurements (the unloaded stiffness with its 95 %
+    interval) and store the spring fit; fail the run where the fitted model and the
+    model-free local fits disagree beyond `tolerance` (relative)."""
+    for name, preset in (("sigma_max_unloaded", result.at(result.preset_max_rad)),
+                         ("sigma_min_unloaded", result.at(0.0))):
+        ctx.measure(name, preset.unloaded_nm_per_rad, preset.unloaded_ci95_nm_per_rad)
     rep = result.repeatability
-    ctx.measure("preset_max_relative_error", rep.max_relative_error, (None, rep.limits[0]))
-    ctx.measure("preset_mean_relative_error", rep.mean_relative_error, (None, rep.limits[1]))
+    ctx.measure("preset_max_relative_error", rep.max_relative_error, limits=(None, rep.limits[0]))
+    ctx.measure("preset_mean_relative_error", rep.mean_relative_error,
+                limits=(None, rep.limits[1]))
     ctx.measure("spring_fit_rms_nm", result.fit.residual_rms_nm)
     ctx.fit("spring_model", result.fit)
     ctx.fit("preset_repeatability", result.repeatability)

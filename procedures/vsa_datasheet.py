@@ -129,8 +129,8 @@ class VsaDatasheet(Procedure):
                                        f"{100 * SPRING_CAP:g} % of it")
         else:
             ctx.measure("tau_max", clamp.data.tau_max_nm)
-            ctx.measure("sigma_max", clamp.sigma_max_nm_per_rad)
-        ctx.measure("omega_max", speed.omega_rad_s)
+            ctx.measure("sigma_max", clamp.sigma_max_nm_per_rad, clamp.sigma_max_ci95_nm_per_rad)
+        ctx.measure("omega_max", speed.omega_rad_s, speed.omega_ci95_rad_s)
         ctx.fit("clamp_spring_model", clamp.fit)
         ctx.fit("sigma_max", {
             "value_nm_per_rad": clamp.sigma_max_nm_per_rad,

@@ -105,7 +105,7 @@ def test_base_reconfiguration_reaches_isotropy_and_the_plant_confirms_the_stiffn
             assert verdict["passed"] == (high >= 0.99 * achievable)
     assert identified >= 5  # K identified in most configurations, whatever the plans
     report = (run.folder / "report.html").read_text()
-    assert "Stiffness modulation" in report and "data:image/png" in report
+    assert "Stiffness modulation" in report and "data:image/svg+xml" in report
     assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
 
 
