@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +13,14 @@ from bench.formatting import format_limits, format_number, format_uncertainty
 from bench.limits import AppliedLimit
 from bench.operator import Operator
 from bench.progress import ProgressBar
-from bench.run_record import MeasurementResult, RunRecord, jsonable
+from bench.run_record import (
+    LIMITS_DECLARED,
+    LIMITS_DEVICE,
+    MeasurementResult,
+    NotMeasured,
+    RunRecord,
+    jsonable,
+)
 from bench.signal_recorder import SignalRecorder
 
 log = logging.getLogger(__name__)
@@ -30,8 +38,9 @@ class BenchContext:
                  clock: Clock, recorder: SignalRecorder, record: RunRecord,
                  progress_bar: ProgressBar, operator: Operator, folder: Path,
                  limits: Mapping[str, AppliedLimit],
-                 on_change: Callable[[], None] = lambda: None) -> None:
+                 on_change: Callable[[], None] = lambda: None, dut: Any = None) -> None:
         self.params = params
+        self.dut = dut
         self.nodes = nodes
         self.drives = drives
         self._clock = clock
@@ -88,13 +97,19 @@ class BenchContext:
         return answer
 
     def measure(self, name: str, value: float,
-                interval: tuple[float, float] | None = None) -> bool:
-        """Take the declared measurement `name` (95 % `interval` if estimated); returns
-        False only when a limit is set and not met."""
+                interval: tuple[float, float] | None = None, *,
+                limits: tuple[float | None, float | None] | None = None) -> bool:
+        """Take the declared measurement `name` (95 % `interval` if estimated), judged by
+        `limits` (low, high) where the procedure works them out for the device at hand (a
+        config [limits] override still wins), else by the applied ones; returns False only
+        when a limit is set and not met."""
         applied = self._limits.get(name, None)
         if applied is None:
             raise KeyError(f"measurement {name!r} is not declared")
-        result = MeasurementResult.take(applied.measurement, value, interval, applied.source)
+        declared, source = applied.measurement, applied.source
+        if limits is not None and source == LIMITS_DECLARED:
+            declared, source = replace(declared, low=limits[0], high=limits[1]), LIMITS_DEVICE
+        result = MeasurementResult.take(declared, value, interval, source)
         self._record.measurements[name] = result
         parts = [f"measurement {name} = {format_number(result.value)}", result.unit,
                  format_uncertainty(result.value, result.half_width95),
@@ -102,6 +117,26 @@ class BenchContext:
         self.event(" ".join(p for p in parts if p), "WARN" if result.passed is False else "INFO")
         self._on_change()
         return result.passed is not False
+
+    def not_measured(self, name: str, reason: str) -> None:
+        """Declare that measurement `name` could not be taken, and why (a sentence)."""
+        applied = self._limits.get(name, None)
+        if applied is None:
+            raise KeyError(f"measurement {name!r} is not declared")
+        declared = applied.measurement
+        self._record.measurements.pop(name, None)
+        self._record.not_measured[name] = NotMeasured(declared.unit, declared.low,
+                                                      declared.high, reason)
+        self.event(f"measurement {name} not measured: {reason}", "WARN")
+        self._on_change()
+
+    def fail(self, reason: str) -> None:
+        """Fail the run for `reason` (a check across measurements, or a device under test
+        that differs from its description); the measurements stay as taken."""
+        if reason not in self._record.failures:
+            self._record.failures.append(reason)
+        self.event(f"check failed: {reason}", "WARN")
+        self._on_change()
 
     def output_path(self, filename: str) -> Path:
         """Where the procedure writes its own data file `filename` in the run folder."""

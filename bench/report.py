@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 from bench.formatting import DASH, format_limits, format_number, format_uncertainty
 from bench.run_folder import RunFolder, write_atomic
-from bench.run_record import Outcome, RunRecord, jsonable
+from bench.run_record import LIMITS_DECLARED, Outcome, RunRecord, jsonable
 from procedures.reporting import ReportSection, ReportTable
 
 if TYPE_CHECKING:
@@ -152,14 +152,20 @@ def _truth_value(truth: object, name: str) -> float | None:
 
 def measurement_table(record: RunRecord) -> ReportTable:
     """Measurements: value, unit, 95 % interval, limits and their source, verdict, and the
-    plant's truth with the relative error when simulated."""
-    rows = []
+    plant's truth with the relative error when simulated; then those that could not be
+    taken, "not measured: reason" as their verdict."""
+    rows: list[tuple[object, ...]] = []
     for name, m in record.measurements.items():
         truth = _truth_value(record.sim_truth, name) if record.simulated else None
         error = (100.0 * (m.value - truth) / truth) if truth not in (None, 0.0) else None
         rows.append((name, m.value, m.unit or DASH, format_uncertainty(m.value, m.half_width95),
                      format_limits(m.low, m.high), m.limits_source, m.verdict, truth,
                      None if error is None else f"{error:+.2f}"))
+    for name, missing in record.not_measured.items():
+        truth = _truth_value(record.sim_truth, name) if record.simulated else None
+        rows.append((name, DASH, missing.unit or DASH, DASH,
+                     format_limits(missing.low, missing.high), LIMITS_DECLARED,
+                     f"not measured: {missing.reason}", truth, DASH))
     return ReportTable(("measurement", "value", "unit", "95 % interval (± abs, rel)",
                         "limits [low, high]", "limits from", "verdict",
                         "plant truth (unit of value)", "error (%)"), tuple(rows))
@@ -243,6 +249,9 @@ def render_report(record: RunRecord, sections: Sequence[StoredSection] = (),
     parts = [_header(record)]
     if note:
         parts.append(f"<p><strong>{html.escape(note)}</strong></p>")
+    if record.failures:
+        parts.append("<h2>Checks failed</h2><ul>" + "".join(
+            f"<li>{html.escape(failure)}</li>" for failure in record.failures) + "</ul>")
     parts.append(nav)
     parts += [f'<section class="block" id="measurements"><h2>{t}</h2>{b}</section>'
               for t, b in blocks]

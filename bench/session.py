@@ -97,7 +97,8 @@ def load_config(default_bench: str, config_file: Path | None, sets: tuple[str, .
     definition = get_bench(bench_name(user, default_bench))
     document = merge(read_toml(definition.default_config), user)
     config = validate(document, plant_model=definition.plant_model,
-                      procedure_model=procedure_model, node_models=NODE_MODELS)
+                      procedure_model=procedure_model, node_models=NODE_MODELS,
+                      dut_model=definition.dut_model, plant_defaults=definition.plant_defaults)
     return definition, config
 
 
@@ -222,6 +223,8 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
     check_required_nodes(entry.name, procedure_cls.required_nodes(config.procedure), config,
                          bench=definition.name,
                          served=definition.served_roles if bus_spec is None else {})
+    procedure = procedure_cls()
+    procedure.prepare(config.procedure, config.dut)  # e.g. a plan: refused before the bus
     simulation = None if bus_spec is not None else simulate(definition, config, request.realtime)
     started = datetime.now(UTC)
     try:
@@ -244,7 +247,6 @@ def run_procedure(request: RunRequest, *, stdin: TextIO, stderr: TextIO,
     try:
         writer.start(config)
         index.try_add_run(request.out_dir, record, folder.path, stderr, request.index)
-        procedure = procedure_cls()
         with run_log(folder.log), interrupts_raise():
             log.info("run %s: %s on %s (%s, %s), DUT %r, operator %r", record.run_id,
                      entry.name, definition.name, record.bus, record.clock,
@@ -396,7 +398,7 @@ class _Run:
                            drives=nodes.drives, clock=self.clock, recorder=self.recorder,
                            record=self.record, progress_bar=progress_bar, operator=operator,
                            folder=self.folder.path, limits=self.limits,
-                           on_change=self.writer.update)
+                           on_change=self.writer.update, dut=config.dut)
         try:
             self.procedure.run(ctx)
         except BaseException:

@@ -1,7 +1,8 @@
 """What a procedure is: parameters, declared measurements, steps and a guaranteed teardown.
 
 A procedure is a plain object. The runtime validates its parameters from [procedure], calls
-`run(ctx)` and then, whatever happened, `teardown(ctx)`. It sees the bench only through the
+`prepare(params, dut)` before the bus (bad input is refused there), `run(ctx)` and then,
+whatever happened, `teardown(ctx)`. It sees the bench only through the
 RunContext: drivers by node name, the cycle clock, the signal recorder, prompts, measurements.
 It never sees a plant: the runtime adds a simulated plant's truth to the results itself.
 """
@@ -67,6 +68,9 @@ class RunContext(Protocol):
 
     params: Any
     """The procedure's validated parameter model."""
+    dut: Any
+    """The device under test as its description gives it ([dut], validated by the bench's
+    model): what the procedure may assume before it measures; the device may differ."""
     nodes: Mapping[str, Driver | Tracker]
     """Every driver of the bench by node name (Epos4Drive, SliderAxis, Encoder, ...), and
     sources that are no CAN node (a tracker)."""
@@ -106,14 +110,26 @@ class RunContext(Protocol):
         ...
 
     def measure(self, name: str, value: float,
-                interval: tuple[float, float] | None = None) -> bool:
+                interval: tuple[float, float] | None = None, *,
+                limits: tuple[float | None, float | None] | None = None) -> bool:
         """Take the declared measurement `name`, with its 95 % interval (low, high) in the
-        measurement's unit when the analysis estimated one; returns False only when a limit
-        is set and not met."""
+        measurement's unit when the analysis estimated one, judged by `limits` (low, high)
+        where they depend on the device (worked out by the procedure), else by the declared
+        ones; returns False only when a limit is set and not met."""
         ...
 
     def fit(self, name: str, result: object) -> None:
         """Store a fit result (a dataclass or mapping with value and uncertainty)."""
+        ...
+
+    def not_measured(self, name: str, reason: str) -> None:
+        """Declare that measurement `name` could not be taken, and why (one sentence): the
+        run fails, saying so, which is not a limit failure."""
+        ...
+
+    def fail(self, reason: str) -> None:
+        """Fail the run for `reason` (one sentence naming an inconsistency: two estimates
+        that disagree, a device that differs from its description); measurements stay."""
         ...
 
     def output_path(self, filename: str) -> Path:
@@ -152,6 +168,11 @@ class Procedure:
         """The nodes the procedure needs with `params`, by node name; the runtime refuses a
         bench without them before a run starts (none by default)."""
         return {}
+
+    def prepare(self, params: Any, dut: Any) -> None:
+        """Work out what can be before the bus (a plan from `params` and the [dut]
+        description); raise protocols.errors.BadInputError with a sentence when the run
+        cannot be made, before any run folder exists (nothing by default)."""
 
     @classmethod
     def measurement(cls, name: str) -> Measurement:

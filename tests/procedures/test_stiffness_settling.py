@@ -11,7 +11,7 @@ from protocols.cia402 import State
 
 @pytest.mark.parametrize("changes", [
     (),
-    ("plant.spring_kind=sinh", "procedure.spring_kind=sinh"),
+    ("dut.spring_kind=sinh",),
     ("plant.power_on_positions_rad=[-5.1, 4.4]",),
 ], ids=["four-bar", "sinh", "drives-powered-up-away-from-zero"])
 def test_settling_follows_the_truth(run_vsa, changes) -> None:
