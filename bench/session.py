@@ -137,11 +137,17 @@ def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
     return InProcessSimulation(channel, bus, simulation)
 
 
+LAZY_ANALYSIS_MODULES = ("scipy.stats", "scipy.optimize", "scipy.integrate")
+"""What the models and procedures import inside their functions (so that `bench show` and
+`bench list` answer at once) and a run may need between two cycles."""
+
+
 def load_analysis() -> None:
-    """Import what the procedures' analysis imports lazily (scipy.stats: 1-2 s on a busy
-    machine) before the drives are enabled. Imported mid-run, between two cycles, it stalls
-    the cycle with the drives under torque until every drive's heartbeat consumer stops it."""
-    import_module("scipy.stats")
+    """Import LAZY_ANALYSIS_MODULES (1-2 s on a busy machine) before the drives are enabled.
+    Imported mid-run, between two cycles, they would stall the cycle with the drives under
+    torque until every drive's heartbeat consumer stops it."""
+    for name in LAZY_ANALYSIS_MODULES:
+        import_module(name)
 
 
 @contextmanager

@@ -79,9 +79,7 @@ class LinearFit:
 
     def interval95(self, index: int) -> tuple[float, float]:
         """The 95 % Student-t interval (low, high) of coefficient `index`."""
-        from scipy import stats
-
-        half = float(stats.t.ppf(0.975, max(self.dof, 1))) * float(self.stderr[index])
+        half = student_t95(self.dof) * float(self.stderr[index])
         value = float(self.coefficients[index])
         return value - half, value + half
 
@@ -108,11 +106,17 @@ def fit_linear(design: np.ndarray, y: np.ndarray) -> LinearFit:
 CONFIDENCE = 0.95
 
 
-def interval95(estimate: float, stderr: float, dof: int) -> tuple[float, float]:
-    """The 95 % Student-t interval estimate ± t(0.975, dof) * stderr (unit of the estimate)."""
+def student_t95(dof: int) -> float:
+    """The Student-t factor of a two-sided 95 % interval at `dof` (at least 1) degrees of
+    freedom (scipy.stats imported here, not with the module: `bench show` stays fast)."""
     from scipy import stats
 
-    half = float(stats.t.ppf(0.5 + CONFIDENCE / 2.0, max(dof, 1))) * stderr
+    return float(stats.t.ppf(0.5 + CONFIDENCE / 2.0, max(dof, 1)))
+
+
+def interval95(estimate: float, stderr: float, dof: int) -> tuple[float, float]:
+    """The 95 % Student-t interval estimate ± t(0.975, dof) * stderr (unit of the estimate)."""
+    half = student_t95(dof) * stderr
     return estimate - half, estimate + half
 
 

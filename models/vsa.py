@@ -34,8 +34,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from models.arrays import Array
 from models.springs import FourBarSpring, SinhSpring, SpringElement
@@ -315,6 +313,8 @@ def _held_margin(p: VsaParams, th2: float, direction: int, tau: float, motor2: b
 
 def _first_loss(margin: Callable[[float], float], upper: float, samples: int = 200) -> float:
     """The smallest tau in [0, upper] where `margin(tau)` first drops below 0, else upper."""
+    from scipy.optimize import brentq  # here, not at import: `bench show` stays fast
+
     grid = np.linspace(0.0, upper, samples + 1)
     for low, high in itertools.pairwise(grid):
         if margin(high) < 0.0:
@@ -363,6 +363,8 @@ def motor_shaft_torque(motor: MotorParams, command_nm: float, speed_rad_s: float
 
 def motor_top_speed(motor: MotorParams, viscous_load_nm_s_per_rad: float = 0.0) -> float:
     """Steady shaft speed (rad/s) at full activation against friction and a viscous load."""
+    from scipy.optimize import brentq  # here, not at import: `bench show` stays fast
+
     def net(speed: float) -> float:
         return (motor_shaft_torque(motor, motor.max_torque_nm, speed)
                 - viscous_load_nm_s_per_rad * speed)
@@ -388,6 +390,8 @@ def preset_transfer_time(p: VsaParams, th2_from: float, th2_to: float,
     link held by motor 1 per eq. 21); the inertia of the spring nodes, reflected through
     stage x (2 N + 1), is neglected. This is the paper's T_sigma: braking starts on arrival.
     """
+    from scipy.integrate import solve_ivp  # here, not at import: `bench show` stays fast
+
     g, motor = p.stage_ratio, p.motor2
     direction = math.copysign(1.0, th2_to - th2_from)
     grid = np.linspace(th2_from, th2_to, samples)

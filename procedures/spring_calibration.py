@@ -31,7 +31,7 @@ from procedures.cable import figures
 from procedures.cable.calibration import FILENAME, CalibratedSprings, triple
 from procedures.cable.dut import CableRobotDutDescription, described_robot
 from procedures.cable.rig import CableRig, RigSettings, cable_nodes
-from procedures.cable.spring_fit import SpringFit, fit_spring
+from procedures.cable.spring_fit import CableSpringFit, fit_spring
 from procedures.reporting import ReportSection, ReportTable
 
 CABLES = (1, 2, 3)
@@ -116,7 +116,7 @@ class SpringCalibration(Procedure):
 
     def __init__(self) -> None:
         self.steps: list[CalibrationStep] = []
-        self.fits: list[SpringFit] = []
+        self.fits: list[CableSpringFit] = []
         self.clamp_m: NDArray[np.float64] | None = None
         self.clamp_stderr_m = 0.0
         """Standard error of the clamp pose as the tracker saw it (m, the larger axis)."""

@@ -43,7 +43,7 @@ from models.cable_robot import CableRobotParams, pulling_map, spring_extensions
 from models.planning.config_optimiser import (
     ConfigurationResult,
     InfeasiblePoseError,
-    Mode,
+    PlanningMode,
     optimise_configuration,
 )
 from models.planning.objectives import Direction, Isotropy, MaxStiffness, Objective
@@ -69,7 +69,7 @@ from protocols.errors import BadInputError
 
 log = logging.getLogger(__name__)
 
-MODES = (Mode.TENSION_ONLY, Mode.BASE_RECONFIGURATION)
+MODES = (PlanningMode.TENSION_ONLY, PlanningMode.BASE_RECONFIGURATION)
 OBJECTIVES = ("isotropy", "direction", "max-stiffness")
 CANDIDATE_DIRECTIONS = 24
 """Force directions considered at each configuration (15 deg apart)."""
@@ -80,7 +80,7 @@ MAX_STIFFNESS_SCALE = 1e-6
 """(N/m)^2 -> (N/mm)^2 of the maximum-stiffness measure."""
 
 
-def _key(objective: str, mode: Mode) -> str:
+def _key(objective: str, mode: PlanningMode) -> str:
     """Measurement-name stem of an objective and mode, e.g. isotropy_base_reconfiguration."""
     return f"{objective}_{mode.value}".replace("-", "_")
 
@@ -244,8 +244,8 @@ class StiffnessModulation(Procedure):
               ("direction", "", 0.0, "|v^T u| of the major axis"),
               ("max-stiffness", "(N/mm)^2", 0.0,
                "lambda1^2 lambda2^2/(lambda1^2 + lambda2^2)"))
-          for mode, where in ((Mode.TENSION_ONLY, "base fixed"),
-                              (Mode.BASE_RECONFIGURATION, "base reconfigured"))),
+          for mode, where in ((PlanningMode.TENSION_ONLY, "base fixed"),
+                              (PlanningMode.BASE_RECONFIGURATION, "base reconfigured"))),
         Measurement("stiffness_check_error_max", "", high=0.25,
                     description="worst |K_measured - K_predicted|_F / |K_predicted|_F over "
                                 "the configurations where K was identified"),

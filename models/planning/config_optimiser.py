@@ -15,7 +15,6 @@ from enum import StrEnum
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize
 
 from models import cable_point
 from models.arrays import Array, IntArray
@@ -48,7 +47,7 @@ class InfeasiblePoseError(ValueError):
                          f"{pose_m[1]:.4f}) m inside the travel and extension limits")
 
 
-class Mode(StrEnum):
+class PlanningMode(StrEnum):
     """Which sliders the optimiser may move."""
 
     TENSION_ONLY = "tension-only"                  # l1 only, base l2 fixed
@@ -75,7 +74,7 @@ class ConfigurationResult:
     message: str
     start_m: Array               # (6,) l1 then l2 the returned run started from
     objective: Objective
-    mode: Mode
+    mode: PlanningMode
     external_force_n: Array      # (2,)
     n_starts: int
     params: CableRobotParams
@@ -87,9 +86,9 @@ class ConfigurationResult:
         return np.concatenate([self.l1_m, self.l2_m])
 
 
-def _free_sliders(mode: Mode) -> IntArray:
+def _free_sliders(mode: PlanningMode) -> IntArray:
     """Indices into the six sliders (l1 then l2) that the optimiser moves."""
-    return np.arange(3) if mode is Mode.TENSION_ONLY else np.arange(6)
+    return np.arange(3) if mode is PlanningMode.TENSION_ONLY else np.arange(6)
 
 
 class ConfigurationProblem:
@@ -150,7 +149,7 @@ class ConfigurationProblem:
 
 
 def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
-                  start_m: ArrayLike, *, mode: Mode = Mode.BASE_RECONFIGURATION,
+                  start_m: ArrayLike, *, mode: PlanningMode = PlanningMode.BASE_RECONFIGURATION,
                   lower_m: ArrayLike | None = None, upper_m: ArrayLike | None = None,
                   external_force_n: ArrayLike = (0.0, 0.0),
                   limits: PlanningLimits = DEFAULT_LIMITS, n_starts: int = 1
@@ -168,6 +167,8 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
     free = _free_sliders(mode)
     lo = np.full(6, p.slider_travel_m[0]) if lower_m is None else np.asarray(lower_m, float)
     hi = np.full(6, p.slider_travel_m[1]) if upper_m is None else np.asarray(upper_m, float)
+    from scipy.optimize import minimize  # here, not at import: `bench show` stays fast
+
     problem = ConfigurationProblem(p, pose, objective, free, start, w, limits)
     run = minimize(problem.fun, np.clip(start[free], lo[free], hi[free]), jac=True,
                    method="SLSQP", bounds=list(zip(lo[free], hi[free], strict=True)),
@@ -192,7 +193,7 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
         limits=limits)
 
 
-def feasible_starts(p: CableRobotParams, pose_m: ArrayLike, n: int, *, mode: Mode,
+def feasible_starts(p: CableRobotParams, pose_m: ArrayLike, n: int, *, mode: PlanningMode,
                     base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
                     external_force_n: ArrayLike = (0.0, 0.0),
                     limits: PlanningLimits = DEFAULT_LIMITS,
@@ -206,7 +207,7 @@ def feasible_starts(p: CableRobotParams, pose_m: ArrayLike, n: int, *, mode: Mod
     rng = np.random.default_rng(0) if rng is None else rng
     base = np.asarray(base_l2_m, dtype=float)
     l2 = np.broadcast_to(base, (n, 3))
-    if mode is Mode.BASE_RECONFIGURATION:
+    if mode is PlanningMode.BASE_RECONFIGURATION:
         l2 = np.vstack([base, rng.uniform(*p.slider_travel_m, size=(n - 1, 3))])
     line = tension_line(p, l2, pose_m, external_force_n)
     a_lo, a_hi = line.feasible_range(limits.extension_range_m(p), *p.slider_travel_m)
@@ -217,7 +218,7 @@ def feasible_starts(p: CableRobotParams, pose_m: ArrayLike, n: int, *, mode: Mod
 
 
 def screened_starts(p: CableRobotParams, pose_m: ArrayLike, objective: Objective, n: int, *,
-                    mode: Mode, base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
+                    mode: PlanningMode, base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
                     external_force_n: ArrayLike = (0.0, 0.0),
                     limits: PlanningLimits = DEFAULT_LIMITS, seed: int = 0) -> Array:
     """n starts (n, 6): the nominal one first, then the lowest-cost of _CANDIDATES random ones.
@@ -237,7 +238,7 @@ def screened_starts(p: CableRobotParams, pose_m: ArrayLike, objective: Objective
 
 
 def optimise_configuration(p: CableRobotParams, pose_m: ArrayLike, objective: Objective, *,
-                           mode: Mode = Mode.BASE_RECONFIGURATION,
+                           mode: PlanningMode = PlanningMode.BASE_RECONFIGURATION,
                            base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
                            external_force_n: ArrayLike = (0.0, 0.0), n_starts: int = 8,
                            seed: int = 0, limits: PlanningLimits = DEFAULT_LIMITS

@@ -25,7 +25,7 @@ from models.cable_robot import CableRobotParams, stiffness_matrix
 from models.planning.config_optimiser import (
     NOMINAL_BASE_L2_M,
     ConfigurationResult,
-    Mode,
+    PlanningMode,
     optimise_configuration,
     optimise_from,
 )
@@ -66,7 +66,7 @@ class SliderTrajectory:
     iterations: IntArray           # (n,) optimiser iterations (0 for the closed-form soft plan)
     margins: ConstraintMargins   # each (n,)
     objective: Objective
-    mode: Mode
+    mode: PlanningMode
     dt_s: float
     max_speed_m_s: float | None
     max_accel_m_s2: float | None
@@ -93,8 +93,8 @@ class SliderTrajectory:
 
 
 def _trajectory(kind: str, p: CableRobotParams, path: Array, sliders: Array,
-                converged: ArrayLike, iterations: ArrayLike, objective: Objective, mode: Mode,
-                dt_s: float, w: Array, limits: PlanningLimits,
+                converged: ArrayLike, iterations: ArrayLike, objective: Objective,
+                mode: PlanningMode, dt_s: float, w: Array, limits: PlanningLimits,
                 max_speed_m_s: float | None = None,
                 max_accel_m_s2: float | None = None) -> SliderTrajectory:
     l1, l2 = sliders[:, :3], sliders[:, 3:]
@@ -126,7 +126,7 @@ def _step_box(p: CableRobotParams, history: list[Array], step_m: float,
 
 
 def _next_point(p: CableRobotParams, pose: Array, objective: Objective,
-                history: list[Array], step_m: float, accel_step_m: float | None, mode: Mode,
+                history: list[Array], step_m: float, accel_step_m: float | None, mode: PlanningMode,
                 w: Array, limits: PlanningLimits) -> ConfigurationResult:
     """Optimise the next point inside its step box, from the previous sliders made to hold it."""
     lo, hi = _step_box(p, history, step_m, accel_step_m)
@@ -139,7 +139,7 @@ def _next_point(p: CableRobotParams, pose: Array, objective: Objective,
 def plan_velocity_limited(p: CableRobotParams, path_m: ArrayLike, objective: Objective, *,
                           dt_s: float, max_speed_m_s: float,
                           max_accel_m_s2: float | None = None,
-                          mode: Mode = Mode.BASE_RECONFIGURATION,
+                          mode: PlanningMode = PlanningMode.BASE_RECONFIGURATION,
                           base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
                           start: ConfigurationResult | None = None, n_starts: int = 8,
                           seed: int = 0, external_force_n: ArrayLike = (0.0, 0.0),
@@ -175,8 +175,9 @@ def plan_velocity_limited(p: CableRobotParams, path_m: ArrayLike, objective: Obj
 
 
 def plan_raw(p: CableRobotParams, path_m: ArrayLike, objective: Objective, *, dt_s: float,
-             mode: Mode = Mode.BASE_RECONFIGURATION, base_l2_m: ArrayLike = NOMINAL_BASE_L2_M,
-             n_starts: int = 1, seed: int = 0, external_force_n: ArrayLike = (0.0, 0.0),
+             mode: PlanningMode = PlanningMode.BASE_RECONFIGURATION,
+             base_l2_m: ArrayLike = NOMINAL_BASE_L2_M, n_starts: int = 1, seed: int = 0,
+             external_force_n: ArrayLike = (0.0, 0.0),
              limits: PlanningLimits = DEFAULT_LIMITS) -> SliderTrajectory:
     """Per-point optimum along path_m (n, 2) in m, each point from the same cold starts."""
     path = np.asarray(path_m, dtype=float)
@@ -208,4 +209,4 @@ def plan_soft(p: CableRobotParams, path_m: ArrayLike, objective: Objective, *, d
     ok = a_lo <= a_hi
     sliders = np.hstack([line.l1_m(np.where(ok, a_lo, 0.0)), base])
     return _trajectory("soft", p, path, sliders, ok, np.zeros(len(path)), objective,
-                       Mode.TENSION_ONLY, dt_s, w, limits)
+                       PlanningMode.TENSION_ONLY, dt_s, w, limits)

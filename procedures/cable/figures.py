@@ -220,7 +220,7 @@ class CalibrationPoint(Protocol):
 
 
 class LineOfSpring(Protocol):
-    """What the calibration plot reads of a spring_fit.SpringFit."""
+    """What the calibration plot reads of a spring_fit.CableSpringFit."""
 
     @property
     def cable(self) -> int: ...

@@ -25,7 +25,7 @@ CONFIDENCE = 0.95
 
 
 @dataclass(frozen=True)
-class SpringFit:
+class CableSpringFit:
     """One cable's calibration: rate (N/mm), rest length (mm), their 95 % intervals and
     standard errors (the rest length's besides the length uncertainty it carries),
     hysteresis (N), R^2 and the fit's residual RMS (N)."""
@@ -47,7 +47,7 @@ class SpringFit:
 
 def fit_spring(cable: int, length_mm: ArrayLike, force_n: ArrayLike,
                up_force_n: ArrayLike, down_force_n: ArrayLike,
-               length_uncertainty_mm: float = 0.0) -> SpringFit:
+               length_uncertainty_mm: float = 0.0) -> CableSpringFit:
     """Fit cable `cable` (1-3) from lengths rho (mm) and forces (N) of every step; up and
     down forces (N) are the passes' readings at the shared set-points, in the same order;
     `length_uncertainty_mm` the standard uncertainty of a constant length error (mm)."""
@@ -66,7 +66,7 @@ def fit_spring(cable: int, length_mm: ArrayLike, force_n: ArrayLike,
     hysteresis = float(np.max(np.abs(np.asarray(up_force_n) - np.asarray(down_force_n))))
     rest_half = math.hypot(t * rest_se, stats.norm.ppf(0.5 + CONFIDENCE / 2.0)
                            * length_uncertainty_mm)
-    return SpringFit(cable, k, line.slope_stderr, (k - t * line.slope_stderr,
+    return CableSpringFit(cable, k, line.slope_stderr, (k - t * line.slope_stderr,
                                                    k + t * line.slope_stderr),
                      rest, rest_se, length_uncertainty_mm, (rest - rest_half, rest + rest_half),
                      hysteresis, r_squared, line.residual_rms, line.samples)

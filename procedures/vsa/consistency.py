@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 
 from procedures.vsa.deformation import PresetResult
-from procedures.vsa.spring_fit import SCALE, SpringFit
+from procedures.vsa.spring_fit import SCALE, SpringModelFit
 
 
 def _apart(a: float, a_ci: tuple[float, float], b: float, b_ci: tuple[float, float],
@@ -52,7 +52,8 @@ def fit_against_local(presets: Sequence[PresetResult], tolerance: float) -> str 
             + ": the sweeps do not follow the fitted model")
 
 
-def sweep_against_clamp(sweeps: SpringFit, clamp: SpringFit, tolerance: float) -> str | None:
+def sweep_against_clamp(sweeps: SpringModelFit, clamp: SpringModelFit, tolerance: float
+                        ) -> str | None:
     """The sentence when the sweeps' and the clamp's spring torque scales disagree."""
     name = SCALE[sweeps.spring_kind]
     i = sweeps.names.index(name)

@@ -40,7 +40,7 @@ from procedures.vsa.dynamics import FilteredSweep, filter_sweep
 from procedures.vsa.mismatch import check_gravity_moment
 from procedures.vsa.paths import sweep_plan
 from procedures.vsa.setup import VsaSetup
-from procedures.vsa.spring_fit import SpringFit, fit_sweeps
+from procedures.vsa.spring_fit import SpringModelFit, fit_sweeps
 from procedures.vsa.stiffness import LocalStiffness, local_stiffness, stiffness_curve
 
 CURVE_POINTS = 41
@@ -196,7 +196,7 @@ class DeformationResult:
     """Everything the torque-deformation analysis gives."""
 
     presets: tuple[PresetResult, ...]
-    fit: SpringFit
+    fit: SpringModelFit
     repeatability: Repeatability
     nominal: vsa.VsaParams
     """The nominal actuator the analysis used (its rated preset, its springs for the fit)."""

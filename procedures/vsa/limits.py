@@ -42,16 +42,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydantic import Field
-from scipy import stats
 
 from drivers.errors import BusTimeout
 from models import vsa
-from models.fits import fit_linear
+from models.fits import fit_linear, student_t95
 from procedures.base import ProcedureParameters, RunContext
 from procedures.vsa.actuator import TRACE_COLUMNS, Phase, VsaActuator
 from procedures.vsa.paths import clamp_plan
 from procedures.vsa.setup import VsaSetup
-from procedures.vsa.spring_fit import SpringFit, fit_clamped
+from procedures.vsa.spring_fit import SpringModelFit, fit_clamped
 
 SPRING_CAP = 0.9
 """Fraction of what the described springs carry at their rating that a clamp ramp may reach."""
@@ -119,7 +118,7 @@ class ClampResult:
     larger of the two (the stiffness reached at maximum motor activation)."""
 
     data: ClampData
-    fit: SpringFit
+    fit: SpringModelFit
     sigma_positive_nm_per_rad: float
     sigma_positive_ci95_nm_per_rad: tuple[float, float]
     sigma_negative_nm_per_rad: float
@@ -314,6 +313,6 @@ def analyse_speed(rows: np.ndarray, setup: VsaSetup, window_rad: float, cycle_pe
     ratio, shaft_speed = float(gear.coefficients[0]), float(speed.coefficients[0])
     omega = shaft_speed / ratio
     relative = math.hypot(float(speed.stderr[0]) / shaft_speed, float(gear.stderr[0]) / ratio)
-    half = float(stats.t.ppf(0.975, min(speed.dof, gear.dof))) * relative * omega
+    half = student_t95(min(speed.dof, gear.dof)) * relative * omega
     return SpeedResult(omega, (omega - half, omega + half), ratio, gear.interval95(0), time,
                        link)

@@ -10,7 +10,7 @@ import numpy as np
 from models import vsa
 from procedures.reporting import ReportSection, ReportTable, new_figure
 from procedures.vsa.deformation import DeformationResult
-from procedures.vsa.spring_fit import SpringFit
+from procedures.vsa.spring_fit import SpringModelFit
 
 _PLOT_STRIDE = 10  # every 10th filtered sample (100 Hz at 1 kHz) is plotted
 
@@ -75,7 +75,7 @@ def stiffness_range_figure(result: DeformationResult, nominal: vsa.VsaParams) ->
     return figure
 
 
-def fit_table(fit: SpringFit, caption: str) -> ReportTable:
+def fit_table(fit: SpringModelFit, caption: str) -> ReportTable:
     """Fitted parameters with their 95 % half intervals (absolute and relative), the start."""
     rows = tuple((name, value, 0.5 * (high - low) if high > low else "fixed",
                   f"{50.0 * (high - low) / abs(value):.2g} %" if value and high > low else "–",

@@ -40,7 +40,7 @@ from procedures.vsa.dynamics import filter_sweep
 from procedures.vsa.mismatch import check_gravity_moment
 from procedures.vsa.paths import Compensation
 from procedures.vsa.setup import VsaSetup
-from procedures.vsa.spring_fit import SpringFit, fit_sweeps
+from procedures.vsa.spring_fit import SpringModelFit, fit_sweeps
 
 BRAKE_MARGIN = 0.8
 """Fraction of the nominal braking torque (the smaller of the drive's limit and the nominal
@@ -96,7 +96,7 @@ class SettlingRecord:
     probes: tuple[Sweep, ...]
 
     def result(self, unloaded: tuple[float, float], source: str,
-               probe_fit: SpringFit | None = None) -> SettlingResult:
+               probe_fit: SpringModelFit | None = None) -> SettlingResult:
         """The analysed result with the unloaded stiffnesses (sigma-bar_M, sigma_min) in
         N m/rad and where they come from."""
         return SettlingResult(self.runs, self.band_rad, unloaded[0], unloaded[1], source,
@@ -114,7 +114,7 @@ class SettlingResult:
     sigma_min_unloaded: float
     stiffness_source: str
     band_fraction: float
-    probe_fit: SpringFit | None
+    probe_fit: SpringModelFit | None
 
     @property
     def description(self) -> str:
@@ -220,7 +220,7 @@ def probe(ctx: RunContext, actuator: VsaActuator, setup: VsaSetup,
 
 
 def probed_unloaded(sweeps: list[Sweep], setup: VsaSetup, cycle_period_s: float
-                    ) -> tuple[SpringFit, tuple[float, float]]:
+                    ) -> tuple[SpringModelFit, tuple[float, float]]:
     """The spring model fitted to the probe sweeps (preset 0 first, then the rated preset)
     and its zero-load stiffnesses at the rated preset and at preset 0 (N m/rad)."""
     filt = setup.analysis_filter(cycle_period_s)

@@ -33,11 +33,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
-from scipy.optimize import least_squares
 
 from models import vsa
-from models.fits import correlation_inflation
+from models.fits import correlation_inflation, student_t95
 from models.springs import FourBarSpring, SinhSpring, SpringElement
 from procedures.vsa.dynamics import FilteredSweep, GaussianFilter
 
@@ -56,7 +54,7 @@ _PENALTY_NM = 1e3  # residual of a sample outside the trial element's travel
 
 
 @dataclass(frozen=True)
-class SpringFit:
+class SpringModelFit:
     """Fitted parameters (units in their names): the spring's, then the test's nuisance one.
 
     values, stderr, ci95_low, ci95_high, start: by `names`; covariance (rows and columns by
@@ -130,7 +128,7 @@ def make_spring(kind: str, values: np.ndarray, nominal: SpringElement) -> Spring
 
 def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, float],
          torque: Callable[[vsa.VsaParams, float], np.ndarray], measured: np.ndarray,
-         scale_uncertainty: float, free: tuple[str, ...] | None = None) -> SpringFit:
+         scale_uncertainty: float, free: tuple[str, ...] | None = None) -> SpringModelFit:
     """Least squares of torque(model, nuisance) - measured over the spring parameters `free`
     (default: all of the family's; the others stay those of `nominal`, from which the free
     ones start too) and the nuisance parameter (name, start, low, high); the torque scale's
@@ -160,6 +158,8 @@ def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, f
         return np.nan_to_num(value - measured, nan=_PENALTY_NM, posinf=_PENALTY_NM,
                              neginf=-_PENALTY_NM)
 
+    from scipy.optimize import least_squares  # here: `bench show` imports this module
+
     x0 = np.array([*full0[index], start_n])
     solution = least_squares(residuals, x0, bounds=((*low, low_n), (*high, high_n)),
                              x_scale="jac", xtol=1e-12, ftol=1e-12)
@@ -177,9 +177,9 @@ def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, f
     scale = spring_names.index(SCALE[kind])
     covariance[scale, scale] += (scale_uncertainty * x[scale]) ** 2
     stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    t95 = float(stats.t.ppf(0.975, dof))
+    t95 = student_t95(dof)
     half = t95 * stderr
-    return SpringFit(
+    return SpringModelFit(
         spring_kind=kind, names=(*spring_names, name), values=tuple(x.tolist()),
         stderr=tuple(stderr.tolist()),
         covariance=tuple(tuple(row) for row in covariance.tolist()), t95=t95,
@@ -191,7 +191,7 @@ def _fit(kind: str, nominal: vsa.VsaParams, nuisance: tuple[str, float, float, f
 
 
 def fit_sweeps(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, nominal: vsa.VsaParams,
-               kind: str, stride: int, load_uncertainty: float) -> SpringFit:
+               kind: str, stride: int, load_uncertainty: float) -> SpringModelFit:
     """Fit the spring family `kind` and the link damping to the sweeps (module docstring);
     `load_uncertainty` is the relative standard uncertainty of the known load torque."""
     known = np.concatenate([s.known_torque_nm[::stride] for s in sweeps])
@@ -207,7 +207,7 @@ def fit_sweeps(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, nominal: v
 
 
 def fit_clamped(th1_rad: np.ndarray, th2_rad: np.ndarray, sensor_nm: np.ndarray,
-                start: vsa.VsaParams, kind: str, sensor_uncertainty: float) -> SpringFit:
+                start: vsa.VsaParams, kind: str, sensor_uncertainty: float) -> SpringModelFit:
     """Fit the scale of the spring family `kind` (SCALE) and the clamped link angle to a
     clamp ramp: motor angles (rad, after the stage) and the clamp sensor's torque (N m)
     (module docstring); the element's shape stays that of `start`; `sensor_uncertainty` is the

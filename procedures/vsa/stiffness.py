@@ -18,9 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
-from models.fits import fit_linear
+from models.fits import fit_linear, student_t95
 from procedures.vsa.dynamics import FilteredSweep, GaussianFilter
 
 MIN_SAMPLES = 20
@@ -74,7 +73,7 @@ def _fit_at(sweeps: Sequence[FilteredSweep], filt: GaussianFilter, at_nm: float,
     gradient = np.array([k * root ** (k - 1) if k else 0.0 for k in range(degree + 1)]) \
         - curvature * values / slope
     variance = float(gradient @ fit.covariance[:-1, :-1] @ gradient)
-    half = float(stats.t.ppf(0.975, fit.dof)) * math.sqrt(max(variance, 0.0))
+    half = student_t95(fit.dof) * math.sqrt(max(variance, 0.0))
     return LocalStiffness(at_nm, slope, (slope - half, slope + half), float(coefficients[-1]),
                           count, window_nm, degree)
 

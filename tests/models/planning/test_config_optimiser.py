@@ -14,7 +14,7 @@ from models.planning.config_optimiser import (
     ConfigurationProblem,
     ConfigurationResult,
     InfeasiblePoseError,
-    Mode,
+    PlanningMode,
     feasible_starts,
     optimise_configuration,
     screened_starts,
@@ -25,7 +25,7 @@ from models.planning.objectives import Direction, Isotropy, MaxStiffness
 P = CableRobotParams()
 CENTRE = np.zeros(2)
 OBJECTIVES = [Isotropy(), Direction((1.0, 0.0)), MaxStiffness()]
-CASES = [(objective, mode, pose) for objective in OBJECTIVES for mode in Mode
+CASES = [(objective, mode, pose) for objective in OBJECTIVES for mode in PlanningMode
          for pose in (CENTRE, np.array([0.05, -0.03]))]
 
 
@@ -66,13 +66,13 @@ def test_every_configuration_meets_travel_extension_and_equilibrium(optimised,
 
 def test_tension_only_keeps_the_base(optimised) -> None:
     for result in optimised:
-        if result.mode is Mode.TENSION_ONLY:
+        if result.mode is PlanningMode.TENSION_ONLY:
             np.testing.assert_array_equal(result.l2_m, result.start_m[3:])
 
 
 def test_base_reconfiguration_reaches_isotropy_at_the_centre_where_tension_only_cannot() -> None:
-    base = optimise_configuration(P, CENTRE, Isotropy(), mode=Mode.BASE_RECONFIGURATION)
-    tension = optimise_configuration(P, CENTRE, Isotropy(), mode=Mode.TENSION_ONLY,
+    base = optimise_configuration(P, CENTRE, Isotropy(), mode=PlanningMode.BASE_RECONFIGURATION)
+    tension = optimise_configuration(P, CENTRE, Isotropy(), mode=PlanningMode.TENSION_ONLY,
                                      n_starts=50)
     assert base.feasible and tension.feasible
     assert base.objective_value < 1.01
@@ -83,9 +83,9 @@ def test_base_reconfiguration_reaches_isotropy_at_the_centre_where_tension_only_
 
 def test_result_echoes_its_inputs_and_stiffness() -> None:
     objective = Direction((0.0, 1.0), "minor")
-    result = optimise_configuration(P, (0.01, 0.02), objective, mode=Mode.TENSION_ONLY,
+    result = optimise_configuration(P, (0.01, 0.02), objective, mode=PlanningMode.TENSION_ONLY,
                                     base_l2_m=(0.15, 0.2, 0.25), n_starts=3)
-    assert result.objective is objective and result.mode is Mode.TENSION_ONLY
+    assert result.objective is objective and result.mode is PlanningMode.TENSION_ONLY
     assert result.n_starts == 3 and result.params is P
     np.testing.assert_array_equal(result.l2_m, [0.15, 0.2, 0.25])
     np.testing.assert_array_equal(result.pose_m, [0.01, 0.02])
@@ -98,7 +98,7 @@ def test_result_echoes_its_inputs_and_stiffness() -> None:
 
 def test_starts_hold_the_pose(independent_check) -> None:
     pose = np.array([-0.04, 0.03])
-    for mode in Mode:
+    for mode in PlanningMode:
         starts = screened_starts(P, pose, MaxStiffness(), 20, mode=mode)
         assert starts.shape == (20, 6)
         np.testing.assert_array_equal(starts[0], feasible_starts(P, pose, 1, mode=mode)[0])
@@ -116,7 +116,7 @@ def test_cost_gradient_over_the_sliders_matches_finite_differences(objective) ->
     gradient that of finite differences of the vectorised model."""
     pose = np.array([0.02, 0.01])
     h = 1e-7
-    for start in feasible_starts(P, pose, 10, mode=Mode.BASE_RECONFIGURATION):
+    for start in feasible_starts(P, pose, 10, mode=PlanningMode.BASE_RECONFIGURATION):
         problem = ConfigurationProblem(P, pose, objective, np.arange(6), start, np.zeros(2),
                                        DEFAULT_LIMITS)
         cost, grad = problem.fun(start)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from models.cable_robot import CableRobotParams
-from models.planning.config_optimiser import Mode, optimise_configuration
+from models.planning.config_optimiser import PlanningMode, optimise_configuration
 from models.planning.objectives import MaxStiffness
 from models.planning.paths import circle_path
 from models.planning.trajectory import (
@@ -81,7 +81,7 @@ def test_a_given_start_begins_the_plan_and_must_hold_the_first_point(circle) -> 
 
 
 def test_soft_plan_keeps_the_base_and_the_least_tension(soft) -> None:
-    assert soft.converged.all() and soft.feasible.all() and soft.mode is Mode.TENSION_ONLY
+    assert soft.converged.all() and soft.feasible.all() and soft.mode is PlanningMode.TENSION_ONLY
     np.testing.assert_array_equal(soft.l2_m, np.full((360, 3), 0.18))
     # the least tension: the slackest spring sits exactly at the soft extension
     np.testing.assert_allclose(soft.margins.extension_low_m, 0.020, atol=1e-12)
@@ -107,7 +107,7 @@ def test_acceleration_limit_is_met_when_it_fits_the_travel(circle) -> None:
 
 def test_tension_only_plan_never_moves_the_base(circle, independent_check) -> None:
     plan = plan_velocity_limited(P, circle[:60], OBJECTIVE, dt_s=DT_S,
-                                 max_speed_m_s=MAX_SPEED_M_S, mode=Mode.TENSION_ONLY,
+                                 max_speed_m_s=MAX_SPEED_M_S, mode=PlanningMode.TENSION_ONLY,
                                  base_l2_m=(0.2, 0.16, 0.22))
     np.testing.assert_array_equal(plan.l2_m, np.broadcast_to([0.2, 0.16, 0.22], (60, 3)))
     independent_check(plan.l1_m, plan.l2_m, plan.poses_m)
