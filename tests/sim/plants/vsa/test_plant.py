@@ -102,8 +102,14 @@ def test_clamp_reads_the_maximum_torque_and_holds_the_link() -> None:
     th1, th2 = plant.axis_position_rad(0) / g, plant.axis_position_rad(1) / g
     assert float(vsa.load_torque(plant.model, th1, th2, 0.0)) == pytest.approx(
         -plant.clamp_torque_nm(), rel=1e-4)
-    assert float(vsa.link_stiffness(plant.model, th1, th2, 0.0)) == pytest.approx(
-        truth["sigma_max"], rel=0.01)
+    # sigma_max is the larger of the two directions' plateau stiffnesses; this ramp loads
+    # the link negatively, so its plateau is that direction's maximum torque
+    limit = plant.params.spring_torque_limit_nm
+    negative_max = vsa.max_link_torque(plant.model, preset, -1, limit)
+    plateau_stiffness = float(vsa.link_stiffness(plant.model, th1, th2, 0.0))
+    assert plateau_stiffness == pytest.approx(
+        float(vsa.stiffness_at(plant.model, preset, -negative_max)), rel=0.01)
+    assert plateau_stiffness <= truth["sigma_max"] * 1.001
     assert plant.operator_action("release_output") == "output released at +0.0000 rad"
     assert abs(plant.read_sensor("link_torque_nm")) < 0.03
 
