@@ -21,7 +21,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-COMMANDS = (["--help"], ["list"], ["show", "drive-check"])
+COMMANDS = (["--help"], ["list"], ["show", "drive-check"], ["show", "vsa-datasheet"],
+            ["show", "circle-tracking"])
 HEAVY = ("numpy", "scipy", "pyarrow", "matplotlib", "rerun", "weasyprint", "rich", "cantools",
          "canopen", "can", "pydantic")
 
