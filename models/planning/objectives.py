@@ -111,15 +111,16 @@ class Direction:
         if np.hypot(*self.direction) == 0.0:
             raise ValueError("direction must be a non-zero vector")
 
-    def _unit(self) -> Array:
-        u = np.asarray(self.direction, dtype=float)
-        return u / np.linalg.norm(u)
+    def _unit(self) -> tuple[float, float]:
+        """The desired direction as a unit vector."""
+        norm = math.hypot(*self.direction)
+        return self.direction[0] / norm, self.direction[1] / norm
 
     def value(self, k: ArrayLike) -> Array:
         """|v^T u| (...,) for the chosen principal axis v of K (..., 2, 2)."""
         _, vec = np.linalg.eigh(np.asarray(k, dtype=float))
         v = vec[..., :, 1 if self.axis == "major" else 0]
-        return np.abs(v @ self._unit())
+        return np.abs(v @ np.array(self._unit()))
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """1 - 2 (v^T u)^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""
@@ -127,8 +128,7 @@ class Direction:
 
     def cost_terms(self, a: Num, b: Num, c: Num) -> tuple[Num, Num, Num, Num]:
         """1 - 2 (v^T u)^2 and its derivatives (m/N) with respect to a, b and c."""
-        norm = math.hypot(*self.direction)
-        ux, uy = self.direction[0] / norm, self.direction[1] / norm
+        ux, uy = self._unit()
         cos2, sin2 = ux * ux - uy * uy, 2.0 * ux * uy
         sign = -1.0 if self.axis == "major" else 1.0
         r = ((a - c) ** 2 + 4.0 * b * b) ** 0.5
