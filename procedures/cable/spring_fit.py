@@ -19,9 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models.fits import fit_line
-
-CONFIDENCE = 0.95
+from models.fits import CONFIDENCE, fit_line, student_t95
 
 
 @dataclass(frozen=True)
@@ -60,7 +58,7 @@ def fit_spring(cable: int, length_mm: ArrayLike, force_n: ArrayLike,
     k, b = line.slope, line.intercept
     rest = centre - b / k
     rest_se = math.sqrt(line.intercept_stderr**2 / k**2 + (b / k**2)**2 * line.slope_stderr**2)
-    t = float(stats.t.ppf(0.5 + CONFIDENCE / 2.0, line.samples - 2))
+    t = student_t95(line.samples - 2)
     total = float(np.sum((force - force.mean())**2))
     r_squared = 1.0 - line.samples * line.residual_rms**2 / total if total > 0 else math.nan
     hysteresis = float(np.max(np.abs(np.asarray(up_force_n) - np.asarray(down_force_n))))
