@@ -67,15 +67,24 @@ def bench(*args: str) -> list[str]:
     return [sys.executable, "-m", "bench.cli", *args]
 
 
+def start_sim(remote_bus: str, *sets: str) -> subprocess.Popen:
+    """`bench sim single-drive` on `remote_bus` with `--set`s, once it says it is serving
+    (stopped, and the test failed with its stderr, when it does not)."""
+    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus,
+                                 *(arg for s in sets for arg in ("--set", s))),
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert sim.stdout is not None and sim.stderr is not None
+    if not sim.stdout.readline().startswith("bench sim single-drive: serving on"):
+        stop(sim, signal.SIGKILL)
+        pytest.fail(f"bench sim did not serve: {sim.stderr.read()}")
+    return sim
+
+
 def test_sim_and_two_runs_in_a_row_in_other_processes(remote_bus: str, tmp_path: Path) -> None:
     """The second run finds the drive where the first left it (and the simulated drive
     powered up away from zero): it starts from there."""
-    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus, "--set",
-                                 "plant.power_on_position_rad=12.5"), cwd=ROOT,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sim = start_sim(remote_bus, "plant.power_on_position_rad=12.5")
     try:
-        ready = sim.stdout.readline()
-        assert ready.startswith("bench sim single-drive: serving on"), sim.stderr.read()
         for _ in range(2):
             run = subprocess.run(bench("run", "drive-check", "--bus", remote_bus, "--out",
                                        str(tmp_path)), cwd=ROOT, capture_output=True,
@@ -114,11 +123,9 @@ def wait_for_syncs(bus: can.BusABC, count: int) -> None:
 
 def test_a_killed_master_leaves_the_drive_to_stop_by_its_heartbeat_consumer(
         remote_bus: str, tmp_path: Path) -> None:
-    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus), cwd=ROOT,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sim = start_sim(remote_bus)
     tester = can.Bus(interface="remote", channel=remote_bus.removeprefix("remote:"))
     try:
-        assert sim.stdout.readline().startswith("bench sim single-drive: serving on")
         run = subprocess.Popen(bench("run", "drive-check", "--bus", remote_bus, "--out",
                                      str(tmp_path), "--set", "procedure.csp_move_s=10",
                                      "--set", "procedure.csp_move_rad=30"),
@@ -146,9 +153,7 @@ def test_the_remote_server_dying_mid_run_aborts_it_cleanly_naming_the_bus(tmp_pa
     sim = None
     try:
         wait_for_port(port, server)
-        sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus), cwd=ROOT,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert sim.stdout.readline().startswith("bench sim single-drive: serving on")
+        sim = start_sim(remote_bus)
         tester = can.Bus(interface="remote", channel=remote_bus.removeprefix("remote:"))
         run = subprocess.Popen(bench("run", "drive-check", "--bus", remote_bus, "--out",
                                      str(tmp_path), "--set", "procedure.csp_move_s=10"),
@@ -174,11 +179,9 @@ def test_the_sim_process_killed_mid_run_aborts_it_naming_the_node(remote_bus: st
                                                                   tmp_path: Path) -> None:
     """The devices vanish with their process: the master notices in the next cycle (the
     TPDOs of node 1 do not come) and ends ABORTED with a one-line reason and its records."""
-    sim = subprocess.Popen(bench("sim", "single-drive", "--bus", remote_bus), cwd=ROOT,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sim = start_sim(remote_bus)
     tester = can.Bus(interface="remote", channel=remote_bus.removeprefix("remote:"))
     try:
-        assert sim.stdout.readline().startswith("bench sim single-drive: serving on")
         run = subprocess.Popen(bench("run", "drive-check", "--bus", remote_bus, "--out",
                                      str(tmp_path), "--set", "procedure.csp_move_s=10"),
                                cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
