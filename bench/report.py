@@ -6,8 +6,9 @@ figure), so `bench report RUN` renders both files again from the folder alone. P
 a header with the run's metadata and a table of contents, the measurements (value, 95 %
 interval absolute and relative, limits and where they came from, verdict, and the plant's
 truth for simulated runs), the procedure's sections, then the run statistics (cycles, bus).
-Figures are SVG (vector in the browser and in the PDF); the PDF keeps every heading on the
-page of what follows it.
+Figures are SVG (vector in the browser and in the PDF; a cloud of thousands of markers is an
+image inside its SVG, so the PDF renders in a fraction of a second); the PDF keeps every
+heading on the page of what follows it.
 """
 
 from __future__ import annotations
@@ -81,13 +82,33 @@ class StoredSection:
     figures: tuple[StoredFigure, ...]
 
 
+DENSE_MARKERS = 200
+"""Markers in one artist above which it is drawn as an image inside the SVG."""
+RASTER_DPI = 200
+"""Resolution (dots per inch) of those images: sharp on paper, small in the file."""
+
+
+def _rasterize_dense_markers(figure: Figure) -> None:
+    """Draw clouds of markers as images: an SVG <use> per marker (thousands for a ramp's
+    samples) makes the PDF take seconds per figure; axes, lines and text stay vector."""
+    for axes in figure.axes:
+        for line in axes.get_lines():
+            if line.get_marker() not in (None, "None", "", " ") and len(
+                    line.get_xdata()) > DENSE_MARKERS:
+                line.set_rasterized(True)
+        for collection in axes.collections:
+            if len(collection.get_offsets()) > DENSE_MARKERS:
+                collection.set_rasterized(True)
+
+
 def figure_svg(figure: Figure) -> str:
     """The figure as SVG text (text kept as text, so it stays sharp and searchable)."""
     import matplotlib
 
+    _rasterize_dense_markers(figure)
     buffer = io.StringIO()
     with matplotlib.rc_context({"svg.fonttype": "none", "font.family": "DejaVu Sans"}):
-        figure.savefig(buffer, format="svg", bbox_inches="tight")
+        figure.savefig(buffer, format="svg", bbox_inches="tight", dpi=RASTER_DPI)
     return buffer.getvalue()
 
 
