@@ -137,7 +137,7 @@ def simulate(definition: BenchDefinition, config: RunConfig, realtime: bool
     return InProcessSimulation(channel, bus, simulation)
 
 
-LAZY_ANALYSIS_MODULES = ("scipy.stats", "scipy.optimize", "scipy.integrate")
+LAZY_ANALYSIS_MODULES = ("scipy.special", "scipy.optimize", "scipy.integrate")
 """What the models and procedures import inside their functions (so that `bench show` and
 `bench list` answer at once) and a run may need between two cycles."""
 

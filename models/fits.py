@@ -108,10 +108,18 @@ CONFIDENCE = 0.95
 
 def student_t95(dof: int) -> float:
     """The Student-t factor of a two-sided 95 % interval at `dof` (at least 1) degrees of
-    freedom (scipy.stats imported here, not with the module: `bench show` stays fast)."""
-    from scipy import stats
+    freedom: the inverse Student-t distribution of scipy.special (imported here, not with the
+    module: `bench show` stays fast; scipy.stats, which gives the same value, costs ~2 s)."""
+    from scipy.special import stdtrit
 
-    return float(stats.t.ppf(0.5 + CONFIDENCE / 2.0, max(dof, 1)))
+    return float(stdtrit(max(dof, 1), 0.5 + CONFIDENCE / 2.0))
+
+
+def normal95() -> float:
+    """The normal factor of a two-sided 95 % interval (1.96; a type B term's coverage)."""
+    from scipy.special import ndtri
+
+    return float(ndtri(0.5 + CONFIDENCE / 2.0))
 
 
 def interval95(estimate: float, stderr: float, dof: int) -> tuple[float, float]:

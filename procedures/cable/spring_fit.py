@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models.fits import CONFIDENCE, fit_line, student_t95
+from models.fits import fit_line, normal95, student_t95
 
 
 @dataclass(frozen=True)
@@ -49,8 +49,6 @@ def fit_spring(cable: int, length_mm: ArrayLike, force_n: ArrayLike,
     """Fit cable `cable` (1-3) from lengths rho (mm) and forces (N) of every step; up and
     down forces (N) are the passes' readings at the shared set-points, in the same order;
     `length_uncertainty_mm` the standard uncertainty of a constant length error (mm)."""
-    from scipy import stats  # imported on the first fit: `bench show` does not pay for it
-
     rho = np.asarray(length_mm, dtype=float)
     force = np.asarray(force_n, dtype=float)
     centre = float(rho.mean())
@@ -62,8 +60,7 @@ def fit_spring(cable: int, length_mm: ArrayLike, force_n: ArrayLike,
     total = float(np.sum((force - force.mean())**2))
     r_squared = 1.0 - line.samples * line.residual_rms**2 / total if total > 0 else math.nan
     hysteresis = float(np.max(np.abs(np.asarray(up_force_n) - np.asarray(down_force_n))))
-    rest_half = math.hypot(t * rest_se, stats.norm.ppf(0.5 + CONFIDENCE / 2.0)
-                           * length_uncertainty_mm)
+    rest_half = math.hypot(t * rest_se, normal95() * length_uncertainty_mm)
     return CableSpringFit(cable, k, line.slope_stderr, (k - t * line.slope_stderr,
                                                    k + t * line.slope_stderr),
                      rest, rest_se, length_uncertainty_mm, (rest - rest_half, rest + rest_half),

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.fits import fit_line
+from models.fits import fit_line, normal95, student_t95
 
 
 def test_exact_line_has_zero_uncertainty() -> None:
@@ -45,3 +45,14 @@ def test_correlated_residuals_widen_the_interval_to_cover_the_truth() -> None:
         inflations.append(fit.inflation)
     assert np.median(inflations) == pytest.approx(19.0, rel=0.3)
     assert covered / 200 >= 0.9
+
+
+@pytest.mark.parametrize(("dof", "factor"), [(1, 12.7062), (2, 4.3027), (5, 2.5706),
+                                             (30, 2.0423), (0, 12.7062)])
+def test_student_factor_is_the_tabulated_two_sided_95_percent_value(dof: int,
+                                                                    factor: float) -> None:
+    assert student_t95(dof) == pytest.approx(factor, abs=1e-4)
+
+
+def test_normal_factor_is_1_96() -> None:
+    assert normal95() == pytest.approx(1.95996, abs=1e-5)
