@@ -37,13 +37,28 @@ SHARED_FIXTURES = ("default_datasheet", "runs", "calibration_file", "postgres_ur
 loadgroup), the tests that use one run on the same worker, so it is made once."""
 
 
+RUN_FIXTURES = ("run_vsa", "run_cable", "default_datasheet", "calibration_file", "runs")
+"""Fixtures that run whole procedures: a test that uses one is end to end (`e2e`)."""
+E2E_FILES = ("test_docs_examples.py", "bench/test_remote.py", "bench/test_crash_safety.py",
+             "bench/test_session.py", "bench/test_archive.py", "bench/sweep/test_sweep.py",
+             "bench/benches/test_cable_robot.py", "bench/benches/test_vsa_hd.py",
+             "benchmarks/test_fault_campaign.py")
+"""Test files (under tests/) whose tests run procedures or `bench` processes themselves."""
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` selects on the markers
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Group the tests of each shared expensive fixture on one worker (SHARED_FIXTURES)."""
+    """Mark the end-to-end tests `e2e` (RUN_FIXTURES, E2E_FILES); group the tests of each
+    shared expensive fixture on one worker (SHARED_FIXTURES)."""
+    tests = Path(__file__).parent
     for item in items:
         used = getattr(item, "fixturenames", ())
         shared = [name for name in SHARED_FIXTURES if name in used]
         if shared:
             item.add_marker(pytest.mark.xdist_group(shared[0]))
+        if (any(name in used for name in RUN_FIXTURES)
+                or item.path.relative_to(tests).as_posix() in E2E_FILES):
+            item.add_marker(pytest.mark.e2e)
 
 
 SHORT_DATASHEET = (
