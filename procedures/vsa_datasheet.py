@@ -137,9 +137,11 @@ class VsaDatasheet(Procedure):
             "value_nm_per_rad": clamp.sigma_max_nm_per_rad,
             "ci95_nm_per_rad": clamp.sigma_max_ci95_nm_per_rad,
             "positive_plateau": {"torque_nm": clamp.data.positive.torque_nm,
+                                 "limited_by": clamp.data.positive.limited_by,
                                  "value_nm_per_rad": clamp.sigma_positive_nm_per_rad,
                                  "ci95_nm_per_rad": clamp.sigma_positive_ci95_nm_per_rad},
             "negative_plateau": {"torque_nm": clamp.data.negative.torque_nm,
+                                 "limited_by": clamp.data.negative.limited_by,
                                  "value_nm_per_rad": clamp.sigma_negative_nm_per_rad,
                                  "ci95_nm_per_rad": clamp.sigma_negative_ci95_nm_per_rad}})
         ctx.fit("omega", {"value_rad_s": speed.omega_rad_s, "ci95_rad_s": speed.omega_ci95_rad_s})

@@ -8,10 +8,14 @@ limit could give, which the motor cannot reach: its loop saturates, the motor st
 amplifier limit and the clamp's torque sensor reads the plateau, the largest torque of that
 direction (at standstill, so without friction). Where the springs are so far off the described
 ones that the ramp's end does not saturate the loop, motor 1 pushes on, th1 moving at a rate
-proportional to the torque still missing, until it does. The same negative; tau_M is the
-smaller plateau. A ramp never goes beyond `SPRING_CAP` of what the described springs carry at
-their rating: where that binds first, the plateaus are not maximum activation and tau_M,
-sigma_M are not measured. A ramp, not a step: a step would overshoot into the springs' rating.
+proportional to the torque still missing, until it does. Motor 2 holds the preset against
+the springs' preload, which the load raises in one direction: where its limit binds first,
+its loop saturates and the push ends there too, the preset about to slip; that plateau is the
+largest torque of that direction at the rated preset (models.vsa.max_link_torque: the first
+motor at its limit). The same negative; tau_M is the smaller plateau. A ramp never goes
+beyond `SPRING_CAP` of what the described springs carry at their rating: where that binds
+first, the plateaus are not maximum activation and tau_M, sigma_M are not measured. A ramp,
+not a step: a step would overshoot into the springs' rating.
 
 sigma_M is the stiffness reached at maximum motor activation (paper Sec. II), defined once for
 the measurement and the simulated plant's truth (models.vsa.datasheet): the larger of the link
@@ -82,18 +86,23 @@ class LimitSchedule(ProcedureParameters):
 @dataclass(frozen=True)
 class ClampPlateau:
     """One direction's plateau: the hold's mean sensor torque (N m), motor angles th1, th2
-    (rad, after the stage), and whether the described springs' rating stopped the push before
-    motor 1 reached maximum activation."""
+    (rad, after the stage), and what limited it: "motor 1" or "motor 2" at maximum
+    activation, or "springs" when the described springs' rating stopped the push first."""
 
     torque_nm: float
     th1_rad: float
     th2_rad: float
-    spring_limited: bool
+    limited_by: str
+
+    @property
+    def spring_limited(self) -> bool:
+        """The described springs' rating, not maximum activation, ended the push."""
+        return self.limited_by == "springs"
 
 
 @dataclass(frozen=True)
 class ClampData:
-    """Clamp test as recorded: both ramps' rising parts with motor 1's loop not yet saturated
+    """Clamp test as recorded: both ramps' rising parts with neither loop saturated
     (TRACE_COLUMNS) and each direction's plateau (positive: the sensor reads > 0)."""
 
     ramps: np.ndarray
@@ -164,55 +173,69 @@ def _ramp(actuator: VsaActuator, start_nm: float, end_nm: float, duration_s: flo
     return np.array(trace)
 
 
+def _saturated_motor(actuator: VsaActuator) -> int | None:
+    """The motor (1 or 2) whose loop commands its drive's torque limit, or None."""
+    for motor, (torque, limit) in enumerate(zip(actuator.motor_torques_nm,
+                                                actuator.max_torque_nm, strict=True), start=1):
+        if abs(torque) >= limit:
+            return motor
+    return None
+
+
 def _push(actuator: VsaActuator, aim_nm: float, cap_nm: float, schedule: LimitSchedule
-          ) -> tuple[np.ndarray, bool]:
+          ) -> tuple[np.ndarray, str]:
     """Move th1 on, at `push_gain_rad_per_nm_s` times the clamp torque still missing to
-    `aim_nm` (N m), until motor 1's loop has been saturated (its drive's torque limit) for 20
-    cycles, or the clamp torque reaches `cap_nm` (N m, the described springs near their
-    rating); the cycles' trace and whether the cap ended it. BusTimeout when neither comes
-    within `push_max_s`."""
-    limit, dt = actuator.max_torque_nm[0], actuator.ctx.cycle_period_s
-    saturated = 0
-    capped = False
+    `aim_nm` (N m), until a motor's loop has been saturated (its drive's torque limit) for 20
+    cycles: motor 1's, which winds the springs, or motor 2's, which then no longer holds the
+    preset against the load; or until the clamp torque reaches `cap_nm` (N m, the described
+    springs near their rating). The cycles' trace and what ended it ("motor 1", "motor 2" or
+    "springs"). BusTimeout when nothing does within `push_max_s`."""
+    dt = actuator.ctx.cycle_period_s
+    streak = 0
     with actuator.capture() as trace:
         for _ in range(actuator.cycles(schedule.push_max_s)):
-            saturated = saturated + 1 if abs(actuator.motor_torques_nm[0]) >= limit else 0
-            capped = abs(actuator.clamp_torque_nm) >= cap_nm
-            if saturated >= 20 or capped:
+            motor = _saturated_motor(actuator)
+            streak = streak + 1 if motor is not None else 0
+            if abs(actuator.clamp_torque_nm) >= cap_nm:
+                limited_by = "springs"
+                break
+            if streak >= 20:
+                limited_by = f"motor {motor}"
                 break
             th1, _ = actuator.references_rad
             missing = aim_nm - actuator.clamp_torque_nm
             actuator.set_reference(th1_rad=th1 + schedule.push_gain_rad_per_nm_s * missing * dt)
             actuator.cycle()
         else:
-            raise BusTimeout("motor 1 to reach its torque limit against the clamp",
+            raise BusTimeout("a motor to reach its torque limit against the clamp",
                              schedule.push_max_s)
-    return np.array(trace).reshape(-1, len(TRACE_COLUMNS)), capped
+    return np.array(trace).reshape(-1, len(TRACE_COLUMNS)), limited_by
 
 
-def _plateau(actuator: VsaActuator, duration_s: float, spring_limited: bool) -> ClampPlateau:
+def _plateau(actuator: VsaActuator, duration_s: float, limited_by: str) -> ClampPlateau:
     """Hold the ramp's last references; the hold's second half's mean sensor torque (N m),
-    th1 and th2 (rad)."""
+    th1 and th2 (rad), and what ended the push (`_push`)."""
     with actuator.capture() as trace:
         actuator.wait(duration_s, Phase.CLAMP_RAMP)
     rows = np.array(trace)
     rows = rows[len(rows) // 2:]
     return ClampPlateau(float(rows[:, 4].mean()), float(rows[:, 1].mean()),
-                        float(rows[:, 2].mean()), spring_limited)
+                        float(rows[:, 2].mean()), limited_by)
 
 
 def _direction(actuator: VsaActuator, sign: float, beyond_nm: float, cap_nm: float,
                schedule: LimitSchedule) -> tuple[np.ndarray, ClampPlateau]:
     """Ramp the clamp torque from 0 towards sign x beyond (N m, within the cap), push on to
-    maximum activation, hold; the rise with the loop not saturated and the plateau; ramp back
+    maximum activation, hold; the rise with neither loop saturated and the plateau; ramp back
     to 0."""
     aim = sign * min(beyond_nm, cap_nm)
     ramp = _ramp(actuator, 0.0, aim, schedule.ramp_s)
-    push, capped = _push(actuator, sign * beyond_nm, cap_nm, schedule)
+    push, limited_by = _push(actuator, sign * beyond_nm, cap_nm, schedule)
     rise = np.concatenate([ramp, push])
-    plateau = _plateau(actuator, schedule.hold_s, capped)
+    plateau = _plateau(actuator, schedule.hold_s, limited_by)
     _ramp(actuator, aim, 0.0, schedule.ramp_s)
-    return rise[np.abs(rise[:, 5]) < actuator.max_torque_nm[0]], plateau
+    free = np.all(np.abs(rise[:, 5:7]) < np.asarray(actuator.max_torque_nm), axis=1)
+    return rise[free], plateau
 
 
 def clamp_test(ctx: RunContext, actuator: VsaActuator, schedule: LimitSchedule,

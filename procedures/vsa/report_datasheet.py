@@ -71,8 +71,9 @@ def limit_sections(clamp: ClampResult, speed: SpeedResult, nominal: vsa.VsaParam
     omega_low, omega_high = speed.omega_ci95_rad_s
     gear_low, gear_high = speed.gear_ratio_ci95
     return (ReportSection("Maximum torque and stiffness (output clamped)", text=(
-        f"Plateaus {clamp.data.positive.torque_nm:.4g} N m and "
-        f"{clamp.data.negative.torque_nm:.4g} N m; link stiffness there "
+        f"Plateaus {clamp.data.positive.torque_nm:.4g} N m (limited by "
+        f"{clamp.data.positive.limited_by}) and {clamp.data.negative.torque_nm:.4g} N m "
+        f"(limited by {clamp.data.negative.limited_by}); link stiffness there "
         f"{clamp.sigma_positive_nm_per_rad:.4g} and {clamp.sigma_negative_nm_per_rad:.4g} "
         f"N m/rad; sigma_M, the larger, {clamp.sigma_max_nm_per_rad:.4g} N m/rad (95 %: "
         f"{low:.5g} .. {high:.5g}), from the spring model fitted to both ramps."),
