@@ -32,11 +32,14 @@ No-load speed (test mass off, bar only, at the rated preset: springs still): the
 then brakes at maximum activation. Where |q| <= `speed_window_rad`, well after the motor has
 reached its top speed, two fits (models.fits.fit_linear): motor 1's shaft angle against the
 link angle and sin q gives the motor-to-link ratio G (the sin q term takes the springs'
-deflection under the bar's gravity), and the shaft speed against sin q gives the shaft speed
-where the bar's gravity torque vanishes (q = 0); omega is that over G: the speed the motor
-reaches against no load but its friction and the link damping. (The link encoder's own speed
-differs from it by the rate at which the springs' deflection under the bar changes, largest
-at q = 0.)
+deflection under the bar's gravity), and the shaft speed against sin q and cos q gives the
+shaft speed without the bar's gravity: its torque slows the motor (the sin q term), and the
+rate at which it deflects the springs, with the motor's lag behind that load, changes the
+speed by a term in cos q, largest at q = 0, where it is about 20 ppm of the speed (a fit
+against sin q alone took it for the no-load speed, 0.8 of its interval off the truth); both
+vanish with the gravity, which leaves the intercept. omega is that over G: the speed the
+motor reaches against no load but its friction and the link damping. (The link encoder's own
+speed differs from it by the springs' deflection rate too.)
 """
 
 from __future__ import annotations
@@ -148,9 +151,9 @@ class ClampResult:
 
 @dataclass(frozen=True)
 class SpeedResult:
-    """Speed run: omega (rad/s), the link speed where the bar's gravity torque vanishes (q =
-    0), with its 95 % interval (low, high), from the fit of the link speed against sin q in
-    the window; the motor-to-link ratio (motor 1's shaft per link angle there) with its 95 %
+    """Speed run: omega (rad/s), the link speed without the bar's gravity, with its 95 %
+    interval (low, high), from the fit of the shaft speed against sin q and cos q in the
+    window; the motor-to-link ratio (motor 1's shaft per link angle there) with its 95 %
     interval; and the run's time (s) and link angle (rad)."""
 
     omega_rad_s: float
@@ -332,7 +335,8 @@ def analyse_speed(rows: np.ndarray, setup: VsaSetup, window_rad: float, cycle_pe
     window = np.abs(q) <= window_rad
     q = q[window]
     gear = fit_linear(np.column_stack([q, np.sin(q), np.ones_like(q)]), filt.trim(shaft)[window])
-    speed = fit_linear(np.column_stack([np.ones_like(q), np.sin(q)]), filt.rate(shaft)[window])
+    speed = fit_linear(np.column_stack([np.ones_like(q), np.sin(q), np.cos(q)]),
+                       filt.rate(shaft)[window])
     ratio, shaft_speed = float(gear.coefficients[0]), float(speed.coefficients[0])
     omega = shaft_speed / ratio
     relative = math.hypot(float(speed.stderr[0]) / shaft_speed, float(gear.stderr[0]) / ratio)
