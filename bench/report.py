@@ -91,13 +91,15 @@ RASTER_DPI = 200
 def _rasterize_dense_markers(figure: Figure) -> None:
     """Draw clouds of markers as images: an SVG <use> per marker (thousands for a ramp's
     samples) makes the PDF take seconds per figure; axes, lines and text stay vector."""
+    import numpy as np
+
     for axes in figure.axes:
         for line in axes.get_lines():
-            if line.get_marker() not in (None, "None", "", " ") and len(
+            if line.get_marker() not in (None, "None", "", " ") and np.size(
                     line.get_xdata()) > DENSE_MARKERS:
                 line.set_rasterized(True)
         for collection in axes.collections:
-            if len(collection.get_offsets()) > DENSE_MARKERS:
+            if np.shape(collection.get_offsets())[0] > DENSE_MARKERS:
                 collection.set_rasterized(True)
 
 
