@@ -8,8 +8,10 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -215,7 +217,8 @@ def test_view_streams_entities_and_events_to_a_viewer(tmp_path: Path) -> None:
     rerun = (sys.executable, "-m", "rerun")  # rerun-sdk's command line, whatever PATH says
     viewer = subprocess.Popen([*rerun, "--bind", "127.0.0.1", "--port", str(port), "--save",
                                str(received)], stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
+                              stderr=subprocess.STDOUT, text=True,
+                              start_new_session=True)  # `-m rerun` starts the viewer binary
     try:
         assert viewer.stdout is not None
         for line in viewer.stdout:  # wait until it listens
@@ -224,8 +227,8 @@ def test_view_streams_entities_and_events_to_a_viewer(tmp_path: Path) -> None:
         _, folder = run_procedure(
             RunRequest(procedure="drive-check", out_dir=tmp_path / "runs",
                        view=f"127.0.0.1:{port}"), stdin=io.StringIO(), stderr=io.StringIO())
-    finally:
-        viewer.terminate()
+    finally:  # the whole group: terminating the python wrapper alone left the binary running
+        os.killpg(viewer.pid, signal.SIGTERM)
         viewer.wait(timeout=30)
     printed = subprocess.run([*rerun, "rrd", "print", "-vvv", str(received)],
                              capture_output=True, text=True, timeout=120, check=False).stdout
