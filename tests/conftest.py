@@ -5,7 +5,9 @@ bench and procedure tests, in-process runs and what the bus saw.
 `--set` overrides, once per session for the same arguments (tests that look at one run from
 different sides share it); `default_datasheet` is the default `vsa-datasheet` run;
 `drive_states_on_bus` reads each drive's last statusword from a run's CAN trace, as a tester
-with a bus monitor would, so the abort tests need no handle on the simulation.
+with a bus monitor would, so the abort tests need no handle on the simulation;
+`pass_only_on_truth` is the check of issue 11's acceptance 2 that a run on a plant that differs
+from its description PASSes only with its figures on the plant's truth.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import io
 import itertools
 import json
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -129,6 +131,37 @@ def drive_states_on_bus() -> Callable[[Path], dict[int, State]]:
         return {node: state_from_statusword(word)
                 for node, word in _statuswords(folder / "trace.asc", (1, 2)).items()}
     return states
+
+
+TRUTH_TOLERANCE = 0.05
+"""Issue 11, acceptance 2: a run that PASSes has every figure within 5 % of the plant's truth."""
+
+
+def _pass_only_on_truth(results: dict, measured: Mapping[str, float],
+                        truth: Mapping[str, float], figures: Collection[str],
+                        tolerances: Mapping[str, float] | None = None, *,
+                        whatever_the_outcome: bool = False) -> None:
+    """A PASS only with every one of `figures` measured and within its tolerance
+    (`tolerances`, relative, else TRUTH_TOLERANCE) of the plant's `truth`; any other outcome
+    says why, and, `whatever_the_outcome`, has what it measured within the tolerances too."""
+    if results["outcome"] == "PASS":
+        assert set(measured) == set(figures), (sorted(measured), sorted(figures))
+    else:
+        assert results["reason"], results["outcome"]
+        if not whatever_the_outcome:
+            return
+    allowed = tolerances or {}
+    off = {name: value / truth[name] - 1.0 for name, value in measured.items()
+           if not abs(value / truth[name] - 1.0) <= allowed.get(name, TRUTH_TOLERANCE)}
+    assert not off, off
+
+
+@pytest.fixture
+def pass_only_on_truth() -> Callable[..., None]:
+    """The check of a run on a plant that differs from its description (issue 11,
+    acceptance 2): `check(results, measured, truth, figures, tolerances=None, *,
+    whatever_the_outcome=False)`."""
+    return _pass_only_on_truth
 
 
 _channels = itertools.count()

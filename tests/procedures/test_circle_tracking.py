@@ -1,9 +1,9 @@
 """circle-tracking on the simulated cable robot: stiff beats soft, calibration helps, the plans
 are written, and slack cables and tracker dropouts abort to a safe state.
 
-The runs are shorter than the paper's: 120 points 0.15 s apart (18 s a lap instead of 36 s)
-and a slider speed limit of 40 mm/s for the stiff plan (20 mm/s cannot follow the faster
-path). Default friction and disturbance throughout.
+The runs are shorter than the paper's (tests/procedures/conftest.py SHORT_CIRCLE: 120 points
+0.15 s apart, 18 s a lap instead of 36 s, and a slider speed limit of 40 mm/s for the stiff
+plan). Default friction and disturbance throughout.
 """
 
 from __future__ import annotations
@@ -16,13 +16,16 @@ import pytest
 from procedures.cable.rig import SLIDER_NODES
 from protocols.cia402 import State
 
-SHORT = ("procedure.n_points=120", "procedure.dt_s=0.15", "procedure.max_speed_mm_s=40.0",
-         "procedure.move_speed_mm_s=40.0", "procedure.settle_s=1.0")
+
+@pytest.fixture
+def short(cable_schedules: dict[str, tuple[str, ...]]) -> tuple[str, ...]:
+    """`--set`s of the shorter circle (tests/procedures/conftest.py SHORT_CIRCLE)."""
+    return cable_schedules["circle-tracking"]
 
 
 def test_stiff_tracking_beats_soft_and_calibration_beats_nominal(
-        run_cable, calibration_file, check_configuration) -> None:
-    nominal = run_cable("circle-tracking", *SHORT)
+        run_cable, short, calibration_file, check_configuration) -> None:
+    nominal = run_cable("circle-tracking", *short)
     assert nominal.code == 0, nominal.results["reason"]
     margin = nominal.measured("tracking_margin_mm")
     assert margin == pytest.approx(nominal.measured("rms_error_soft")
@@ -42,7 +45,7 @@ def test_stiff_tracking_beats_soft_and_calibration_beats_nominal(
     report = (nominal.folder / "report.html").read_text()
     assert "Circle tracking" in report and report.count("data:image/svg+xml") >= 3
 
-    calibrated = run_cable("circle-tracking", *SHORT,
+    calibrated = run_cable("circle-tracking", *short,
                            f"procedure.calibration_file='{calibration_file}'")
     assert calibrated.code == 0, calibrated.results["reason"]
     for run in ("soft", "stiff"):
@@ -77,10 +80,10 @@ def test_slack_cable_and_tracker_dropout_abort_to_a_safe_state(
     (("procedure.max_speed_mm_s=0.01",), "slider speed limit of 0.01 mm/s"),
 ], ids=["too-large", "outside", "too-slow"])
 def test_a_circle_no_plan_follows_is_bad_input_before_the_bus(
-        run_cable, tmp_path, recwarn, sets: tuple[str, ...], problem: str) -> None:
+        run_cable, short, tmp_path, recwarn, sets: tuple[str, ...], problem: str) -> None:
     from protocols.errors import BadInputError
     with pytest.raises(BadInputError, match=re.escape(problem)) as error:
-        run_cable("circle-tracking", *SHORT, *sets)
+        run_cable("circle-tracking", *short, *sets)
     assert "\n" not in str(error.value)
     assert not [p for p in tmp_path.iterdir() if p.is_dir()]  # no run folder
     assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
@@ -92,12 +95,12 @@ OFF_DESCRIPTION = ("plant.robot.spring_rate_n_per_m=[40.0, 65.0, 80.0]",
 
 
 def test_a_robot_off_its_description_is_stopped_by_the_monitor_naming_the_spring(
-        run_cable) -> None:
+        run_cable, short) -> None:
     # the plans keep the model's uncertainty (5 mm on the described rest lengths) below the
     # limit and the monitor stops within it: the run's reason is the monitor's, naming the
     # spring, never the plant's device fault (the sliders' stop that follows may still take
     # the true spring to its limit: the drives can end in FAULT, which is not checked here)
-    run = run_cable("circle-tracking", *SHORT, *OFF_DESCRIPTION)
+    run = run_cable("circle-tracking", *short, *OFF_DESCRIPTION)
     reason = run.results["reason"]
     assert "device fault" not in reason, reason
     if run.code == 3:

@@ -16,38 +16,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from procedures.cable.rig import SLIDER_NODES
 from protocols.cia402 import State
-
-QUICK = ("procedure.settle_s=0.5", "procedure.average_s=0.5", "procedure.move_speed_mm_s=40.0",
-         "procedure.perturbation_directions=6")
-"""Half the default settle and averaging times, six perturbation forces instead of eight,
-faster moves between configurations."""
-
-
-def true_stiffness(results: dict, sliders_mm: list[float]) -> np.ndarray:
-    """The plant's true K (N/mm) noted at the perturbation of the nearest slider setting."""
-    checks = results["sim_truth"]["stiffness_checks"]
-    distance = [max(abs(c["slider_positions_mm"][n] - v) for n, v in zip(SLIDER_NODES, sliders_mm,
-                                                                        strict=True))
-                for c in checks]
-    assert min(distance) < 0.01
-    return np.array(checks[int(np.argmin(distance))]["stiffness_matrix_n_per_mm"])
 
 
 def relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
-
-
-def true_objective(objective: str, k: np.ndarray) -> float:
-    """The paper's measure of K (N/mm) for an objective (direction: the major axis against
-    the default 90 deg), in the unit of the measurement ((N/mm)^2 for the maximum)."""
-    lam, vectors = np.linalg.eigh(k)
-    if objective == "isotropy":
-        return float(lam[1] / lam[0])
-    if objective == "direction":
-        return float(abs(vectors[1, 1]))
-    return float(lam[0] ** 2 * lam[1] ** 2 / (lam[0] ** 2 + lam[1] ** 2))
 
 
 def consistent(value: float, interval: tuple[float, float], truth: float) -> bool:
@@ -60,8 +33,9 @@ def consistent(value: float, interval: tuple[float, float], truth: float) -> boo
 
 
 def test_base_reconfiguration_reaches_isotropy_and_the_plant_confirms_the_stiffness(
-        run_cable, check_configuration) -> None:
-    run = run_cable("stiffness-modulation", *QUICK)
+        run_cable, cable_schedules, check_configuration, modulation_truth) -> None:
+    run = run_cable("stiffness-modulation", *cable_schedules["stiffness-modulation"])
+    truth_of = modulation_truth(run.results)
     assert run.results["outcome"] != "ABORTED", run.results["reason"]
     checks = run.results["fits"]
     assert len(checks) == 6
@@ -78,13 +52,13 @@ def test_base_reconfiguration_reaches_isotropy_and_the_plant_confirms_the_stiffn
             assert run.results["not_measured"][key]["reason"] == check["not_measured"]
             assert not check["perturbation_forces_n"], key
             continue
-        truth = true_stiffness(run.results, check["measured_sliders_mm"])
+        truth = truth_of.stiffness(check["measured_sliders_mm"])
         assert relative(np.array(check["predicted_k_n_per_mm"]), truth) < 0.10, key
         identified += 1
         assert len(check["perturbation_forces_n"]) >= 2, key
         assert relative(np.array(check["measured_k_n_per_mm"]), truth) < 0.15, key
         assert consistent(check["measured_isotropy"], check["measured_isotropy_ci95"],
-                          true_objective("isotropy", truth)), key
+                          truth_of.objective("isotropy", truth)), key
         if verdict is None:  # identified, but the objective not judged: it says why
             assert check["not_measured"], key
             assert run.results["not_measured"][key]["reason"] == check["not_measured"]
@@ -93,7 +67,7 @@ def test_base_reconfiguration_reaches_isotropy_and_the_plant_confirms_the_stiffn
         # interval, judged against what the plan can reach
         value, interval = check["measured_objective_value"], check["measured_objective_ci95"]
         assert verdict["value"] == value  # the bench's, not the plan's
-        assert consistent(value, interval, true_objective(check["objective"], truth)), key
+        assert consistent(value, interval, truth_of.objective(check["objective"], truth)), key
         low, high = interval
         achievable = check["objective_value"] * (1e-6 if check["objective"] == "max-stiffness"
                                                  else 1.0)
@@ -120,11 +94,13 @@ def test_a_pose_outside_the_workspace_is_bad_input_before_the_bus(run_cable, tmp
     ("silent", "the TPDOs of node 3 after SYNC"),
     ("heartbeat_stop", "node 3: heartbeat lost"),
 ])
-def test_a_lost_axis_aborts_to_a_safe_state(run_cable, fault: str, reason: str) -> None:
-    run = run_cable("stiffness-modulation", *QUICK,
+def test_a_lost_axis_aborts_to_a_safe_state(run_cable, cable_schedules, fault: str,
+                                            reason: str) -> None:
+    run = run_cable("stiffness-modulation", *cable_schedules["stiffness-modulation"],
                     f'sim.faults=[{{ kind = "{fault}", node_id = 3, at_s = 1.0 }}]')
     assert run.code == 3 and run.results["outcome"] == "ABORTED"
     assert reason in run.results["reason"]
     states = run.slider_states()
     lost = {3} if fault == "silent" else set()  # a silent node hears no disable either
     assert {states[node] for node in states if node not in lost} == {State.SWITCH_ON_DISABLED}
+

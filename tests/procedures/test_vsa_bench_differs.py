@@ -45,20 +45,10 @@ def schedule(procedure: str, short_datasheet: tuple[str, ...]) -> tuple[str, ...
             "vsa-datasheet": short_datasheet}[procedure]
 
 
-def errors(run, procedure: str) -> dict[str, float]:
-    """Relative error of every measured figure against the plant's truth."""
-    measurements = run.results["measurements"]
-    return {name: measurements[name]["value"] / run.truth(name) - 1.0
-            for name in FIGURES[procedure] if name in measurements}
-
-
-def assert_honest(run, procedure: str) -> None:
-    """Not aborted; a PASS only with every figure within 5 % of the truth."""
-    assert run.results["outcome"] != "ABORTED", run.results["reason"]
-    if run.code == 0:
-        off = errors(run, procedure)
-        assert set(off) == set(FIGURES[procedure])
-        assert max(abs(e) for e in off.values()) <= 0.05, off
+def measured(run, procedure: str) -> dict[str, float]:
+    """Every figure of `procedure` that the run measured, by name."""
+    return {name: m["value"] for name, m in run.results["measurements"].items()
+            if name in FIGURES[procedure]}
 
 
 def _cases() -> list[object]:
@@ -76,10 +66,12 @@ def _cases() -> list[object]:
 
 @pytest.mark.parametrize(("procedure", "sets", "reason"), _cases())
 def test_a_bench_that_differs_from_its_description_is_measured_or_fails_saying_so(
-        run_vsa, short_datasheet, procedure: str, sets: tuple[str, ...],
+        run_vsa, short_datasheet, pass_only_on_truth, procedure: str, sets: tuple[str, ...],
         reason: str | None) -> None:
     run = run_vsa(procedure, *schedule(procedure, short_datasheet), *sets)
-    assert_honest(run, procedure)
+    assert run.results["outcome"] != "ABORTED", run.results["reason"]
+    pass_only_on_truth(run.results, measured(run, procedure), run.results["sim_truth"],
+                       FIGURES[procedure])
     if reason is not None:
         assert run.code == 1 and reason in run.results["reason"], run.results["reason"]
         assert run.results["failures"] and run.results["not_measured"]
