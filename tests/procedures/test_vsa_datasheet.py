@@ -11,13 +11,17 @@ from __future__ import annotations
 import io
 import os
 import signal
+import tomllib
+from pathlib import Path
 
 import pytest
 
 import procedures.vsa_datasheet as vsa_datasheet
+from bench.cli import main
 from bench.clock import LockstepClock
 from bench.context import BenchContext
 from bench.session import RunRequest, run_procedure
+from benchmarks.interval_coverage import SCHEDULES
 from models.vsa import DATASHEET_UNITS
 from procedures.base import ProcedureAbortError
 from procedures.vsa.spring_fit import PARAMETERS
@@ -27,6 +31,13 @@ from protocols.cia402 import State
 DISABLED = {State.SWITCH_ON_DISABLED, State.FAULT}
 INTERRUPT_AT_CYCLE = 12_000
 """Ctrl-C lands 12 simulated s into the datasheet, in the middle of its sweeps."""
+BINDING_LIMITS = ("plant.motor1.max_torque_nm=0.2", "plant.motor2.max_torque_nm=0.10")
+"""Motor 1's amplifier above its drive's torque limit (0x6072: 0.1 N m, which then binds),
+motor 2's below its drive's: it binds in the direction whose load raises the springs'
+preload, before motor 1 does (issue 11, item 4)."""
+PLATEAU_TOLERANCE = 0.005
+"""tau_M and sigma_M against the truth: the plateau is held where a loop has been saturated
+for 20 cycles, a little past the first motor's limit (0.2 % past it with motor 2's)."""
 
 
 def assert_follows_truth(run, truth_tolerance: float = 0.05) -> None:
@@ -133,3 +144,39 @@ def test_progress_does_not_say_the_output_is_clamped_before_the_operator_did(
     assert record.reason == "the test stops at the first prompt"
     clamp = events.index(("prompt", "clamp_output"))
     assert not any("clamped" in step for kind, step in events[:clamp] if kind == "progress")
+
+
+@pytest.mark.slow
+def test_the_truth_where_the_drive_limits_bind_is_the_measured_plateau(run_vsa) -> None:
+    run = run_vsa("vsa-datasheet", *SCHEDULES["vsa-datasheet"], *BINDING_LIMITS)
+    assert run.code == 0, run.results["reason"]
+    fit = run.results["fits"]["sigma_max"]
+    plateaus = {plateau["limited_by"]: plateau
+                for plateau in (fit["positive_plateau"], fit["negative_plateau"])}
+    assert set(plateaus) == {"motor 1", "motor 2"}, plateaus
+    # tau_M is the smaller plateau, motor 2's, and the truth's (models.vsa.datasheet: the
+    # first motor at its limit, with each motor's amplifier and drive limit the smaller)
+    assert run.measured("tau_max") == abs(plateaus["motor 2"]["torque_nm"])
+    assert run.measured("tau_max") == pytest.approx(run.truth("tau_max"), rel=PLATEAU_TOLERANCE)
+    # motor 1's plateau is its drive's torque limit through the gears, not its amplifier's
+    nodes = tomllib.loads((run.folder / "config.toml").read_text())["nodes"]
+    truth = run.results["sim_truth"]
+    gears = truth["stage_ratio"] * (truth["harmonic_ratio"] + 1.0)
+    assert abs(plateaus["motor 1"]["torque_nm"]) == pytest.approx(
+        nodes["motor1"]["max_torque_nm"] * gears, rel=0.001)
+    # sigma_M: the larger of the two plateaus' stiffnesses on both sides
+    assert run.measured("sigma_max") == max(p["value_nm_per_rad"] for p in plateaus.values())
+    low, high = fit["ci95_nm_per_rad"]
+    assert low <= run.truth("sigma_max") <= high
+    assert run.measured("sigma_max") == pytest.approx(run.truth("sigma_max"),
+                                                      rel=PLATEAU_TOLERANCE)
+
+
+def test_a_gear_ratio_beyond_the_simulated_hardware_is_refused_before_the_run(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    code = main(["run", "vsa-datasheet", "--out", str(out), "--set", "plant.harmonic_ratio=1e9"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith("bench: error: 'plant.harmonic_ratio' = 1000000000.0: must be <= ")
+    assert err.count("\n") == 1 and not out.exists()

@@ -229,6 +229,21 @@ def test_truth_follows_parameter_changes() -> None:
         2.0 * 0.0175 * 571.0 * (1 + (101 / 100) ** 2) / 2, rel=1e-9)
 
 
+def test_the_truth_keeps_the_springs_rating_where_the_motors_could_give_more() -> None:
+    # at the largest harmonic ratio the plant takes (1e9 is refused, issue 11 item 4) motor 1
+    # alone would hold 0.0866 N m x 1.6 x 501 = 69 N m, beyond what the springs carry rated
+    plant = plant_with(harmonic_ratio=500.0)
+    model, rating = plant.model, plant.params.spring_torque_limit_nm
+    truth = plant.truth()
+    assert truth["tau_max"] < 0.9 * vsa.max_link_torque(model, model.preset_max_rad)
+    spring_torques = []
+    for sign in (1, -1):
+        eq = vsa.equilibrium(model, 0.0, model.preset_max_rad, sign * truth["tau_max"])
+        spring_torques.append(max(abs(float(model.spring1.torque(eq.c_rad))),
+                                  abs(float(model.spring2.torque(eq.f2_rad)))))
+    assert max(spring_torques) == pytest.approx(rating, rel=1e-6)
+
+
 def test_partial_motor_table_keeps_that_motors_defaults() -> None:
     params = VsaPlantParams.model_validate({"motor2": {"max_torque_nm": 0.2}})
     assert params.motor2.max_torque_nm == 0.2
@@ -241,6 +256,7 @@ def test_partial_motor_table_keeps_that_motors_defaults() -> None:
     ({"four_bar": {"rocker_ratio": 0.8}}, "four-bar needs"),
     ({"four_bar": {"preset_max_rad": 160.0}}, "preset beyond the spring travel"),
     ({"motor2": {"max_torque_nm": 0.01}}, "motor 2 cannot hold the rated preset"),
+    ({"harmonic_ratio": 1e9}, "less than or equal to 500"),
 ])
 def test_parameters_are_validated(table: dict, problem: str) -> None:
     with pytest.raises(ValueError, match=problem):
