@@ -190,7 +190,8 @@ class CircleTracking(Procedure):
 
             record = rig.follow(plan.times_s, plan.sliders_m, plan.poses_m, progress)
             self.records[run] = record
-            self.errors[run] = tracking_errors(record.tracked_m, record.commanded_m)
+            self.errors[run] = tracking_errors(record.frame_times_s, record.tracked_m,
+                                               record.commanded_m)
             ctx.fit(f"tracking_{run}", self.errors[run])
         self._measure(ctx)
         ctx.progress(1.0, "done")
@@ -226,11 +227,13 @@ class CircleTracking(Procedure):
                                     "(dashed)", plan_figure),))]
         if self.records:
             rows = tuple((run, e.rms_mm, e.max_mm, e.rms_offset_removed_mm,
-                          e.max_offset_removed_mm, e.offset_mm[0], e.offset_mm[1], e.frames)
+                          e.max_offset_removed_mm, e.offset_mm[0], e.offset_mm[1],
+                          e.tracker_noise_mm, e.frames)
                          for run, e in self.errors.items())
             table = ReportTable(("run", "RMS (mm)", "max (mm)", "RMS, offset removed (mm)",
                                  "max, offset removed (mm)", "offset x (mm)",
-                                 "offset y (mm)", "tracker frames (count)"), rows)
+                                 "offset y (mm)", "tracker noise taken out of the RMS (mm)",
+                                 "tracker frames (count)"), rows)
             runs = [figures.TrackedRun(run, r.tracked_m, r.commanded_m)
                     for run, r in self.records.items()]
             views = [figures.ConfigurationView(
@@ -239,7 +242,8 @@ class CircleTracking(Procedure):
                 if name != "raw"]
             sections.append(ReportSection(
                 "Circle tracking", "tracker frames against the commanded pose at their capture "
-                "time", (table,),
+                "time; the RMS errors without the tracker's own noise (estimated from the "
+                "frames' second differences, taken out in quadrature)", (table,),
                 (("commanded against tracked circles and the error along the path",
                   figures.tracked_circles(runs)),
                  ("the two plans' configurations at the first point, stiffness ellipses to "

@@ -11,9 +11,11 @@ from __future__ import annotations
 import csv
 import re
 
+import numpy as np
 import pytest
 
 from procedures.cable.rig import SLIDER_NODES
+from procedures.cable.tracking import tracking_errors
 from protocols.cia402 import State
 
 
@@ -105,3 +107,21 @@ def test_a_robot_off_its_description_is_stopped_by_the_monitor_naming_the_spring
     assert "device fault" not in reason, reason
     if run.code == 3:
         assert reason.startswith("cable 1 over-extended: spring extension"), reason
+
+
+def test_the_trackers_noise_is_no_tracking_error() -> None:
+    # 18 s of frames at 120 Hz on the 60 mm circle, the end-effector lagging 1 mm behind the
+    # commanded pose and wobbling 0.5 mm about it; the tracker adds 0.6 mm of white noise per
+    # axis and drops every 50th frame
+    rng = np.random.default_rng(0)
+    times = np.delete(np.arange(0.0, 18.0, 1.0 / 120.0), np.s_[::50])
+    angle = 2.0 * np.pi * times / 18.0
+    commanded = 0.06 * np.column_stack([np.cos(angle), np.sin(angle)])
+    wobble = 5e-4 * np.column_stack([np.sin(7.0 * angle), np.cos(5.0 * angle)])
+    true = commanded + 1e-3 * np.column_stack([np.sin(angle), -np.cos(angle)]) + wobble
+    errors = tracking_errors(times, true + rng.normal(0.0, 6e-4, true.shape), commanded)
+    exact = tracking_errors(times, true, commanded)
+    assert errors.tracker_noise_mm == pytest.approx(0.6, rel=0.05)
+    assert exact.tracker_noise_mm < 0.01
+    assert errors.rms_mm == pytest.approx(exact.rms_mm, rel=0.03)
+    assert errors.rms_offset_removed_mm == pytest.approx(exact.rms_offset_removed_mm, rel=0.03)
