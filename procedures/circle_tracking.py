@@ -148,7 +148,8 @@ class CircleTracking(Procedure):
         self.robot = params.robot(described)
         path = circle_path(params.n_points, params.radius_m, params.centre_m)
         objective, limits = MaxStiffness(), params.planning_limits(described)
-        circle = (f"the circle of radius {params.radius_mm:g} mm about {params.centre_mm} mm")
+        circle = (f"the circle of radius {params.radius_mm:g} mm about {params.centre_mm} mm "
+                  f"(planned for {params.planned_for()})")
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # the outcome is checked instead
             soft = plan_soft(self.robot, path, objective, dt_s=params.dt_s,

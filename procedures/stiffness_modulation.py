@@ -280,7 +280,8 @@ class StiffnessModulation(Procedure):
                     except InfeasiblePoseError as error:
                         raise InfeasiblePlanningError(
                             f"'procedure.pose_mm' = {params.pose_mm}: {error} (the {name} "
-                            f"objective, {mode.value})") from None
+                            f"objective, {mode.value}, planned for {params.planned_for()})"
+                        ) from None
 
     def run(self, ctx: RunContext) -> None:
         """Visit and measure each planned configuration, then judge the objectives."""

@@ -62,6 +62,12 @@ class CablePlanningParameters(ProcedureParameters):
         """The planner's robot: the described one ([dut]), or with the calibrated springs."""
         return planner_params(dut.to_model(), self.calibration_file)
 
+    def planned_for(self) -> str:
+        """The robot the plans are made for, as a refusal names it."""
+        if self.calibration_file is None:
+            return "the described robot ([dut])"
+        return f"the springs calibrated in '{self.calibration_file}'"
+
     def planning_limits(self, dut: CableRobotDutDescription) -> PlanningLimits:
         """The planner's margins: `slack_margin_mm` above slack, `extension_margin_mm` and
         the model's uncertainty below the maximum extension."""

@@ -1,5 +1,7 @@
 """circle-tracking on the simulated cable robot: stiff beats soft, calibration helps, the plans
-are written, and slack cables and tracker dropouts abort to a safe state.
+are written, slack cables, tracker dropouts and a robot off its description abort to a safe
+state, and what no plan follows (with the described or a calibrated robot) is refused before
+the bus.
 
 The runs are shorter than the paper's (tests/procedures/conftest.py SHORT_CIRCLE: 120 points
 0.15 s apart, 18 s a lap instead of 36 s, and a slider speed limit of 40 mm/s for the stiff
@@ -10,13 +12,23 @@ from __future__ import annotations
 
 import csv
 import re
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from bench.config import apply_sets
+from models.cable_robot import CableRobotParams, forward_kinetostatics, spring_extensions
+from models.planning.trajectory import SliderTrajectory
+from procedures.cable.calibration import CalibratedSprings
+from procedures.cable.dut import CableRobotDutDescription
 from procedures.cable.rig import SLIDER_NODES
 from procedures.cable.tracking import tracking_errors
+from procedures.circle_tracking import CircleTracking, CircleTrackingParameters
 from protocols.cia402 import State
+from protocols.errors import BadInputError
+from sim.plants.cable.params import CablePlantParams
 
 
 @pytest.fixture
@@ -76,6 +88,17 @@ def test_slack_cable_and_tracker_dropout_abort_to_a_safe_state(
     assert "sim_truth" in run.results
 
 
+def assert_refused_before_the_bus(run_cable, tmp_path: Path, recwarn: pytest.WarningsRecorder,
+                                  sets: tuple[str, ...], problem: str) -> None:
+    """circle-tracking with `sets` is bad input naming `problem` in one line: no run folder,
+    no numpy RuntimeWarning."""
+    with pytest.raises(BadInputError, match=re.escape(problem)) as error:
+        run_cable("circle-tracking", *sets)
+    assert "\n" not in str(error.value)
+    assert not [p for p in tmp_path.iterdir() if p.is_dir()]  # no run folder
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
 @pytest.mark.parametrize(("sets", "problem"), [
     (("procedure.radius_mm=150.0",), "circle of radius 150 mm"),
     (("procedure.centre_mm=[500.0, 500.0]",), "circle of radius 60 mm about (500.0, 500.0)"),
@@ -83,12 +106,7 @@ def test_slack_cable_and_tracker_dropout_abort_to_a_safe_state(
 ], ids=["too-large", "outside", "too-slow"])
 def test_a_circle_no_plan_follows_is_bad_input_before_the_bus(
         run_cable, short, tmp_path, recwarn, sets: tuple[str, ...], problem: str) -> None:
-    from protocols.errors import BadInputError
-    with pytest.raises(BadInputError, match=re.escape(problem)) as error:
-        run_cable("circle-tracking", *short, *sets)
-    assert "\n" not in str(error.value)
-    assert not [p for p in tmp_path.iterdir() if p.is_dir()]  # no run folder
-    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+    assert_refused_before_the_bus(run_cable, tmp_path, recwarn, (*short, *sets), problem)
 
 
 OFF_DESCRIPTION = ("plant.robot.spring_rate_n_per_m=[40.0, 65.0, 80.0]",
@@ -100,13 +118,78 @@ def test_a_robot_off_its_description_is_stopped_by_the_monitor_naming_the_spring
         run_cable, short) -> None:
     # the plans keep the model's uncertainty (5 mm on the described rest lengths) below the
     # limit and the monitor stops within it: the run's reason is the monitor's, naming the
-    # spring, never the plant's device fault (the sliders' stop that follows may still take
-    # the true spring to its limit: the drives can end in FAULT, which is not checked here)
+    # spring, while the true spring is still inside its 100 mm (issue 11, item 10): the plant
+    # never faults the drives, which the teardown leaves disabled, not in FAULT
     run = run_cable("circle-tracking", *short, *OFF_DESCRIPTION)
     reason = run.results["reason"]
-    assert "device fault" not in reason, reason
-    if run.code == 3:
-        assert reason.startswith("cable 1 over-extended: spring extension"), reason
+    assert run.code == 3, reason
+    assert reason.startswith("cable 1 over-extended: spring extension"), reason
+    truth = run.results["sim_truth"]
+    extension_mm = truth["tensions_n"][0] / truth["spring_rate_n_per_mm"][0]
+    assert extension_mm < truth["max_spring_extension_mm"]
+    assert set(run.slider_states().values()) == {State.SWITCH_ON_DISABLED}
+
+
+def off_description_robot() -> CableRobotParams:
+    """The robot OFF_DESCRIPTION simulates: the shipped true robot with those springs."""
+    plant = apply_sets({}, OFF_DESCRIPTION)["plant"]
+    return CablePlantParams.model_validate(plant).robot.to_model()
+
+
+def calibration_of(robot: CableRobotParams, path: Path) -> Path:
+    """A calibration file at `path` giving `robot`'s springs with the intervals a spring
+    calibration of it reports (rates +-0.1 %, rest lengths +-1.5 mm)."""
+    rates = tuple(k * 1e-3 for k in robot.spring_rate_n_per_m)
+    rests = tuple(length * 1e3 for length in robot.rest_length_m)
+    CalibratedSprings((rates[0], rates[1], rates[2]),
+                      tuple((0.999 * k, 1.001 * k) for k in rates),
+                      (rests[0], rests[1], rests[2]),
+                      tuple((length - 1.5, length + 1.5) for length in rests)).write(path)
+    return path
+
+
+def planned(*sets: str) -> dict[str, SliderTrajectory]:
+    """circle-tracking's plans with `sets` ([procedure] keys), made before any bus."""
+    procedure = CircleTracking()
+    procedure.prepare(CircleTrackingParameters.model_validate(apply_sets({}, sets)["procedure"]),
+                      CableRobotDutDescription())
+    return procedure.plans
+
+
+def peak_extension_mm(robot: CableRobotParams, plan: SliderTrajectory) -> tuple[int, float]:
+    """The spring (1-3) that `robot` extends most along `plan`, at its elastic equilibrium on
+    the plan's sliders, and that extension (mm)."""
+    pose = plan.poses_m[0]
+    peaks = np.zeros(3)
+    for l1, l2 in zip(plan.l1_m, plan.l2_m, strict=True):
+        pose = forward_kinetostatics(robot, l1, l2, pose)
+        peaks = np.maximum(peaks, spring_extensions(robot, l1, l2, pose))
+    return int(np.argmax(peaks)) + 1, float(peaks.max() * 1e3)
+
+
+def test_with_its_calibration_the_plans_keep_the_robots_springs_inside_their_range(
+        short, tmp_path: Path) -> None:
+    # issue 11, item 10: the plan made for the described robot takes this robot's spring 1 to
+    # its 100 mm (the monitor stops it, above); made for its calibration, it keeps every spring
+    # inside the range the plan asks for, extension_margin_mm (5 mm) below the maximum
+    robot = off_description_robot()
+    room_mm = robot.max_spring_extension_m * 1e3 - CircleTrackingParameters().extension_margin_mm
+    spring, extension_mm = peak_extension_mm(robot, planned(*short)["stiff"])
+    assert spring == 1 and extension_mm > room_mm
+    calibration = calibration_of(robot, tmp_path / "calibration.json")
+    plans = planned(*short, f"procedure.calibration_file='{calibration}'")
+    for name in ("soft", "stiff"):
+        assert peak_extension_mm(robot, plans[name])[1] < room_mm, name
+
+
+def test_a_circle_the_calibrated_springs_cannot_hold_is_refused_before_the_bus(
+        run_cable, short, tmp_path: Path, recwarn: pytest.WarningsRecorder) -> None:
+    # spring 1 at half its rate: the soft plan would need it beyond its maximum extension
+    weak = replace(off_description_robot(), spring_rate_n_per_m=(20.0, 65.0, 80.0))
+    calibration = calibration_of(weak, tmp_path / "calibration.json")
+    assert_refused_before_the_bus(
+        run_cable, tmp_path, recwarn, (*short, f"procedure.calibration_file='{calibration}'"),
+        f"(planned for the springs calibrated in '{calibration}')")
 
 
 def test_the_trackers_noise_is_no_tracking_error() -> None:
