@@ -13,10 +13,19 @@ configuration (issue 8, defect 9).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+from procedures.cable.perturbation import axis_spread_deg, fit_stiffness
+from procedures.stiffness_modulation import StiffnessModulationParameters
 from protocols.cia402 import State
+
+ROUND_WHERE_DIRECTION_PLANS = ("plant.robot.spring_rate_n_per_m=[47.38, 70.0, 60.0]",)
+"""Springs 2 and 3 off their description (+27 %, -32 %): where the direction objective plans
+with base reconfiguration, the true ellipse is nearly round (isotropy about 1.05), so its
+major axis has no direction the perturbations could find (issue 11, item 9)."""
 
 
 def relative(a: np.ndarray, b: np.ndarray) -> float:
@@ -104,3 +113,47 @@ def test_a_lost_axis_aborts_to_a_safe_state(run_cable, cable_schedules, fault: s
     lost = {3} if fault == "silent" else set()  # a silent node hears no disable either
     assert {states[node] for node in states if node not in lost} == {State.SWITCH_ON_DISABLED}
 
+
+def perturbed_axis_spread_deg(eigenvalues_n_per_m: tuple[float, float], seed: int) -> float:
+    """The 95 % half range (deg) of the major axis fitted to perturbations as the bench gives
+    them: six forces of 0.6 N 60 deg apart, each applied from rest and taken off, the settled
+    poses scattered by 0.5 mm (the casters' stiction), on K with these eigenvalues (N/m)."""
+    rng = np.random.default_rng(seed)
+    compliance = np.diag(1.0 / np.asarray(eigenvalues_n_per_m))
+    forces, poses = [np.zeros(2)], [rng.normal(0.0, 5e-4, 2)]
+    for angle in np.radians(np.arange(0.0, 360.0, 60.0)):
+        for force in (0.6 * np.array([math.cos(angle), math.sin(angle)]), np.zeros(2)):
+            forces.append(force)
+            poses.append(compliance @ force + rng.normal(0.0, 5e-4, 2))
+    return axis_spread_deg(fit_stiffness(forces, poses).stiffness_draws())
+
+
+def test_a_nearly_round_ellipse_has_no_direction_an_elongated_one_has() -> None:
+    # what decides whether stiffness-modulation judges the alignment: the major axis's 95 %
+    # half range against max_axis_uncertainty_deg, over 20 seeds of stiction scatter
+    limit = StiffnessModulationParameters().max_axis_uncertainty_deg
+    seeds = range(20)
+    round_ = [perturbed_axis_spread_deg((100.0, 105.0), seed) > limit for seed in seeds]
+    elongated = [perturbed_axis_spread_deg((100.0, 150.0), seed) > limit for seed in seeds]
+    assert sum(round_) >= 16 and not any(elongated), (round_, elongated)
+
+
+@pytest.mark.slow
+def test_on_a_nearly_round_ellipse_the_direction_is_not_identifiable(
+        run_cable, cable_schedules, modulation_truth) -> None:
+    run = run_cable("stiffness-modulation", *cable_schedules["stiffness-modulation"],
+                    *ROUND_WHERE_DIRECTION_PLANS)
+    assert run.results["outcome"] != "PASS"
+    key = "direction_base_reconfiguration"
+    check = run.results["fits"][key]
+    truth_of = modulation_truth(run.results)
+    assert truth_of.objective("isotropy", truth_of.stiffness(check["measured_sliders_mm"])) < 1.06
+    # the alignment is not declared met (nor failed): not measured, saying why
+    assert key not in run.results["measurements"]
+    reason = run.results["not_measured"][key]["reason"]
+    assert reason == check["not_measured"], reason
+    assert reason.startswith("the major axis is not identifiable: the measured ellipse is "
+                             "nearly round"), reason
+    assert check["measured_major_axis_ci95_half_deg"] > \
+        StiffnessModulationParameters().max_axis_uncertainty_deg
+    assert reason in (run.folder / "report.html").read_text()
