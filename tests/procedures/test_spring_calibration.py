@@ -14,6 +14,8 @@ import pytest
 from protocols.cia402 import State
 
 CABLES = (1, 2, 3)
+NOISY = ("plant.tracker.noise_std_m=0.001", "plant.force_sensor.noise_std_n=0.02")
+"""Five times the tracker's noise and four times the force sensor's (issue 11, item 11)."""
 
 
 def assert_springs_recovered(results: dict) -> None:
@@ -64,3 +66,19 @@ def test_clamp_position_parameter_runs_without_the_tracker(run_cable, quick_cali
                     "procedure.clamp_position_mm=[0.0161, 2.8737]")
     assert run.code == 0, run.results["reason"]
     assert_springs_recovered(run.results)
+
+
+@pytest.mark.parametrize("quick", [True, pytest.param(False, marks=pytest.mark.slow)],
+                         ids=["short-schedule", "default-schedule"])
+def test_with_more_noise_every_interval_still_holds_the_truth(
+        run_cable, quick_calibration, quick: bool) -> None:
+    # bench run spring-calibration --seed 7 --set plant.tracker.noise_std_m=0.001 --set
+    # plant.force_sensor.noise_std_n=0.02 (rest lengths once off by more than 1 mm, outside
+    # their intervals): each rate and rest length within its reported 95 % interval
+    run = run_cable("spring-calibration", *(quick_calibration if quick else ()), *NOISY, seed=7)
+    assert run.code == 0, run.results["reason"]
+    truth = run.results["sim_truth"]
+    for i in CABLES:
+        for name in (f"spring_rate_{i}", f"rest_length_{i}"):
+            low, high = run.results["measurements"][name]["interval95"]
+            assert low <= truth[name] <= high, (name, low, truth[name], high)
