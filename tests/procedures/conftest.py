@@ -19,6 +19,7 @@ import bench.benches.cable_robot
 from bench.benches.registry import Simulation
 from bench.run_record import EXIT_CODES
 from bench.session import RunRequest, run_procedure
+from models.planning.objectives import Direction, Isotropy, MaxStiffness, Objective
 from procedures.cable.rig import SLIDER_NODES
 from protocols.cia402 import State
 from sim.simbench import SimBench
@@ -157,15 +158,14 @@ class ModulationTruth:
 
     @staticmethod
     def objective(objective: str, k: np.ndarray, direction_deg: float = 90.0) -> float:
-        """The paper's measure of K (N/mm) for an objective (direction: the major axis against
-        `direction_deg`), in the unit of the measurement ((N/mm)^2 for the maximum)."""
-        lam, vectors = np.linalg.eigh(k)
-        if objective == "isotropy":
-            return float(lam[1] / lam[0])
-        if objective == "direction":
-            angle = math.radians(direction_deg)
-            return float(abs(vectors[0, 1] * math.cos(angle) + vectors[1, 1] * math.sin(angle)))
-        return float(lam[0] ** 2 * lam[1] ** 2 / (lam[0] ** 2 + lam[1] ** 2))
+        """The paper's measure of K (N/mm) for an objective (models.planning.objectives;
+        direction: the major axis against `direction_deg`), in the unit of the measurement
+        ((N/mm)^2 for the maximum)."""
+        angle = math.radians(direction_deg)
+        measures: dict[str, Objective] = {
+            "isotropy": Isotropy(),
+            "direction": Direction(direction=(math.cos(angle), math.sin(angle)))}
+        return float(measures.get(objective, MaxStiffness()).value(k))
 
     def of(self, check: Mapping[str, object]) -> float:
         """The true value of a configuration's objective (`fits[key]` of the run), at the
