@@ -78,3 +78,18 @@ class FaultablePlant(Plant, Protocol):
     def inject_fault(self, name: str) -> None:
         """Make fault `name` happen now; its PlantLimitError comes with the next step."""
         ...
+
+
+@runtime_checkable
+class SubstepPlant(Plant, Protocol):
+    """A plant that runs a cycle's substeps in one call when the torques are known ahead.
+
+    SimBench uses `advance` for such cycles and `step` for the others, so a subclass that
+    changes what `step` does must change `advance` alike.
+    """
+
+    def advance(self, dt_s: float, torque_steps_nm: Sequence[Sequence[float]]) -> None:
+        """The substeps of `dt_s` (s) under torque_steps_nm[axis][k] (N m): the same state,
+        the same PlantLimitError at the same substep, as `step` once per substep."""
+        ...
+

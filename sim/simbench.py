@@ -4,6 +4,8 @@
 is applied, the plant advances by exactly one cycle period (0x1006 / 0x60C2 of the first device
 that has one, else `default_cycle_period_s`) in `substeps` inner steps in which each drive
 computes its torque, then every device refreshes its process data and sends the TPDOs due.
+Where every drive knows its torques for the whole cycle (CST, disabled) and the plant is a
+SubstepPlant, the substeps run in one plant call, bit for bit the same as one at a time.
 NMT, SDO and RPDO frames are handled at once. In lock-step the node time base (heartbeats,
 event timers, fault times) is the simulated time advanced by SYNC; with `realtime` it is the
 wall clock since power-on. `poll()` handles pending frames without blocking (one thread pumps
@@ -33,7 +35,7 @@ from protocols import cobid, nmt
 from protocols.errors import RunAbortedError
 from protocols.nmt import NmtCommand
 from sim.faults import LINK_FAULTS, FaultInjection, FaultKind, FaultyLink, garbage_frames
-from sim.plant import FaultablePlant, Plant, PlantLimitError
+from sim.plant import FaultablePlant, Plant, PlantLimitError, SubstepPlant
 from sim.virtual_device import VirtualDevice, VirtualDrive
 
 Route = tuple[Callable[[bytes], None], Callable[[int], None]]
@@ -81,6 +83,8 @@ class SimBench:
             raise ValueError("two virtual drives drive the same plant axis")
         self._drives = drives
         self._torques = [0.0] * len(plant.axes)
+        self._idle_series = tuple([0.0] * substeps for _ in plant.axes)  # undriven axes
+        self._advance = plant.advance if isinstance(plant, SubstepPlant) else None
         nodes = tuple(d.node for d in self.devices)
         self._nodes = nodes
         self._apply_rpdos = tuple(n.pdos.apply_sync_rpdos for n in nodes)
@@ -223,17 +227,41 @@ class SimBench:
             self._cycle(transmit=False)
 
     def _advance_plant(self, h_s: float) -> None:
-        drives, torques, step = self._drives, self._torques, self.plant.step
+        """The cycle's substeps of `h_s` (s): in one plant call where every drive knows its
+        torques for the whole cycle (torque modes, disabled drives), else substep by substep
+        with the drives whose torque follows the plant asked at each one."""
+        drives, count, advance = self._drives, self.substeps, self._advance
         try:
-            for _ in self._substeps:
-                for drive in drives:
-                    torques[drive.axis] = drive.torque_nm(h_s)
-                step(h_s, torques)
+            planned = [drive.torque_steps(h_s, count) for drive in drives]
+            series: list[Sequence[float]] = list(self._idle_series)
+            for drive, steps in zip(drives, planned, strict=True):
+                if steps is None:
+                    advance = None
+                else:
+                    series[drive.axis] = steps
+            if advance is not None:
+                advance(h_s, series)
+            else:
+                self._step_each(h_s, planned)
         except PlantLimitError as error:
             log.warning("plant limit at %.4f s: %s", self.time_s, error)
             for drive in drives:
                 if error.axis is None or drive.axis == error.axis:
                     drive.raise_fault(error.emcy_code)
+
+    def _step_each(self, h_s: float, planned: list[list[float] | None]) -> None:
+        """Substep by substep: planned torques where a drive gave them, torque_nm otherwise."""
+        torques, step = self._torques, self.plant.step
+        known = [(d.axis, steps) for d, steps in zip(self._drives, planned, strict=True)
+                 if steps is not None]
+        live = [(d.axis, d.torque_nm) for d, steps in zip(self._drives, planned, strict=True)
+                if steps is None]
+        for k in self._substeps:
+            for axis, steps in known:
+                torques[axis] = steps[k]
+            for axis, torque_nm in live:
+                torques[axis] = torque_nm(h_s)
+            step(h_s, torques)
 
     def _tick(self, now_ns: int) -> None:
         """Advance every node's time base; start the injected faults that are due."""

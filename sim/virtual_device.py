@@ -55,8 +55,11 @@ class VirtualDrive(VirtualDevice):
     """A device that drives plant axis `axis` with a motor torque computed every substep.
 
     `torque_nm(dt_s)` is the active torque law; drives rebind it when their state or mode
-    changes, so SimBench calls it without any dispatch in between.
+    changes, so SimBench calls it without any dispatch in between. `torque_steps(dt_s,
+    count)` gives a whole cycle's substep torques at once where they do not depend on the
+    plant within the cycle, else None.
     """
 
     axis: int
     torque_nm: Callable[[float], float]
+    torque_steps: Callable[[float, int], list[float] | None]

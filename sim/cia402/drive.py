@@ -81,6 +81,11 @@ _QUICK_STOP_PROFILE_DECEL = frozenset({1, 5})  # 0x605A: brake with 0x6084 inste
 _QUICK_STOP_OPTION_DEFAULT = 2  # without 0x605A: brake with 0x6085, then SWITCH ON DISABLED
 _ABORT_CONNECTION_DEFAULT = 1  # without 0x6007: a lost master is a fault (CiA 402's default)
 _ABORT_COMMANDS = {2: Controlword.DISABLE_VOLTAGE, 3: Controlword.QUICK_STOP}
+
+
+def _follows_the_plant(_dt_s: float, _count: int) -> None:
+    """A torque that depends on the plant's state within the cycle (the quick-stop ramp)."""
+    return None
 """0x6007 option -> the command the drive gives itself when its master is lost."""
 COMMUNICATION_ERROR = 0x8100
 """EMCY / 0x603F code of a lost connection that no heartbeat timeout named (NMT stop)."""
@@ -139,7 +144,7 @@ class VirtualCia402Drive(VirtualDrive):
         self._powered = False
         self._state_word = 0
         self.zero_rad = 0.0
-        self.torque_nm = self._no_torque
+        self._drive_torque(self._no_torque, self._no_torque_steps)
         self.supported_modes = frozenset(
             m for m in modes_from_bits(store.integer(SUPPORTED_DRIVE_MODES))
             if m in MODE_CLASSES)
@@ -219,8 +224,19 @@ class VirtualCia402Drive(VirtualDrive):
         self.zero_rad += shift
         return shift
 
+    def _drive_torque(self, per_substep: Callable[[float], float],
+                      per_cycle: Callable[[float, int], list[float] | None]) -> None:
+        """What drives the motor: `torque_nm(dt_s)` per substep, and `torque_steps(dt_s, count)`
+        for a whole cycle's substeps in one call where the torque does not follow the plant
+        within the cycle (None where it does: the plant must then be stepped one at a time)."""
+        self.torque_nm = per_substep
+        self.torque_steps = per_cycle
+
     def _no_torque(self, _dt_s: float) -> float:
         return 0.0
+
+    def _no_torque_steps(self, _dt_s: float, count: int) -> list[float]:
+        return [0.0] * count
 
     def _quick_stop_torque(self, dt_s: float) -> float:
         return self.loops.velocity(dt_s, self._quick_stop.advance(dt_s), self.velocity_rad_s())
@@ -312,7 +328,7 @@ class VirtualCia402Drive(VirtualDrive):
         self._select_mode(integer(mode))
         if self.state is State.OPERATION_ENABLED:
             self._mode.start()
-            self.torque_nm = self._mode.torque_nm
+            self._drive_torque(self._mode.torque_nm, self._mode.torque_steps)
         self._update_status()
 
     def _torque_scale_written(self, _value: Value, _previous: Value) -> None:
@@ -339,12 +355,12 @@ class VirtualCia402Drive(VirtualDrive):
             if old is not State.QUICK_STOP_ACTIVE:
                 self.loops.reset()
             self._mode.start()
-            self.torque_nm = self._mode.torque_nm
+            self._drive_torque(self._mode.torque_nm, self._mode.torque_steps)
         elif state is State.QUICK_STOP_ACTIVE:
             self._begin_quick_stop()
         else:
             self.loops.reset()
-            self.torque_nm = self._no_torque
+            self._drive_torque(self._no_torque, self._no_torque_steps)
         if state is State.FAULT_REACTION_ACTIVE:
             self._enter(next_state(state, 0, 0))
         if old is State.FAULT and state is State.SWITCH_ON_DISABLED:
@@ -363,7 +379,7 @@ class VirtualCia402Drive(VirtualDrive):
             else QUICK_STOP_DECELERATION
         decel = self.units.rpm_s_to_rad_s2(self.node.store.integer(deceleration))
         self._quick_stop = VelocityRamp(self.velocity_rad_s(), 0.0, decel, decel)
-        self.torque_nm = self._quick_stop_torque
+        self._drive_torque(self._quick_stop_torque, _follows_the_plant)
 
     def _connection_lost(self, error_code: int | None) -> None:
         """The master is gone (heartbeat timeout: `error_code`, NMT stop: None): the EMCY,

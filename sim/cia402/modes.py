@@ -74,6 +74,12 @@ class OperatingMode:
         """Motor torque (N m) for the next substep of `dt_s` seconds."""
         raise NotImplementedError
 
+    def torque_steps(self, dt_s: float, count: int) -> list[float] | None:
+        """The motor torques (N m) of the cycle's `count` substeps of `dt_s` seconds in one
+        call, the same values as `count` calls of torque_nm; None where the torque follows
+        the plant's position or speed within the cycle (a closed loop in the drive)."""
+        return None
+
     def check_following_error(self, error_rad: float) -> None:
         """Fault 0x8611 when |error| exceeds the following error window 0x6065."""
         if self._following_window is None:
@@ -131,6 +137,9 @@ class NoMode(OperatingMode):
     def torque_nm(self, dt_s: float) -> float:
         return 0.0
 
+    def torque_steps(self, dt_s: float, count: int) -> list[float]:
+        return [0.0] * count
+
 
 class CyclicTorque(OperatingMode):
     """CST: torque = target torque 0x6071 + torque offset 0x60B2 (per-mille of 0x6076)."""
@@ -151,6 +160,9 @@ class CyclicTorque(OperatingMode):
 
     def torque_nm(self, dt_s: float) -> float:
         return self.loops.torque(dt_s, self._demand_nm)
+
+    def torque_steps(self, dt_s: float, count: int) -> list[float]:
+        return self.loops.torque_steps(dt_s, self._demand_nm, count)
 
 
 class CyclicVelocity(OperatingMode):

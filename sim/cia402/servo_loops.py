@@ -68,6 +68,18 @@ class ServoLoops:
         self.torque_nm += (demand_nm - self.torque_nm) * dt_s / (self._tau_s + dt_s)
         return self.torque_nm
 
+    def torque_steps(self, dt_s: float, demand_nm: float, count: int) -> list[float]:
+        """The current loop through `count` substeps of `dt_s` under one demand (N m), as
+        `count` calls of torque (the same values), in one call: a cycle's torques in CST."""
+        torque = self.torque(dt_s, demand_nm)
+        steps = [torque]
+        demand, denominator = self.demand_nm, self._tau_s + dt_s
+        for _ in range(count - 1):
+            torque += (demand - torque) * dt_s / denominator
+            steps.append(torque)
+        self.torque_nm = torque
+        return steps
+
     def velocity(self, dt_s: float, demand_rad_s: float, velocity_rad_s: float,
                  feedforward_nm: float = 0.0) -> float:
         """Velocity PI (conditional integration against windup), then the current loop."""

@@ -68,26 +68,31 @@ class FreeMotorPlant:
 
     def step(self, dt_s: float, torques_nm: Sequence[float]) -> None:
         """Advance every shaft by `dt_s` (s) under `torques_nm` (N m, one per axis)."""
+        self.advance(dt_s, [(torque,) for torque in torques_nm])
+
+    def advance(self, dt_s: float, torque_steps_nm: Sequence[Sequence[float]]) -> None:
+        """Substeps of `dt_s` (s), shaft i under torque_steps_nm[i][k] (N m) at substep k;
+        the shafts are independent, so each runs all its substeps in turn."""
         x, v, tau = self._position_rad, self._velocity_rad_s, self._torque_nm
         for i, inv_j, b, coulomb_per_j, low, high in self._constants:
-            torque = torques_nm[i]
-            tau[i] = torque
-            vi = v[i]
-            vi += dt_s * (torque - b * vi) * inv_j
+            xi, vi = x[i], v[i]
             friction = dt_s * coulomb_per_j
-            if vi > friction:
-                vi -= friction
-            elif vi < -friction:
-                vi += friction
-            else:
-                vi = 0.0
-            xi = x[i] + dt_s * vi
-            if xi <= low:
-                xi, vi = low, max(vi, 0.0)
-            elif xi >= high:
-                xi, vi = high, min(vi, 0.0)
-            x[i], v[i] = xi, vi
-        self.time_s += dt_s
+            for torque in torque_steps_nm[i]:
+                vi += dt_s * (torque - b * vi) * inv_j
+                if vi > friction:
+                    vi -= friction
+                elif vi < -friction:
+                    vi += friction
+                else:
+                    vi = 0.0
+                xi += dt_s * vi
+                if xi <= low:
+                    xi, vi = low, max(vi, 0.0)
+                elif xi >= high:
+                    xi, vi = high, min(vi, 0.0)
+            x[i], v[i], tau[i] = xi, vi, torque_steps_nm[i][-1]
+        for _ in torque_steps_nm[0]:
+            self.time_s += dt_s
 
     def set_state(self, axis: int, position_rad: float, velocity_rad_s: float = 0.0) -> None:
         """Place a shaft (tests and bench set-up)."""

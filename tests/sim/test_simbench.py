@@ -156,3 +156,64 @@ def test_serve_in_real_time_beats_on_the_wall_clock(channel):
     assert not server.is_alive()
     assert [bytes(m.data) for m in beats[:2]] == [b"\x00", b"\x7f"]  # boot-up, heartbeat
     assert 8 <= len(beats) - 1 <= 13
+
+
+class _Counted(FreeMotorPlant):
+    """A free motor that counts the whole cycles (10 substeps) it advanced in one call."""
+
+    advanced = 0
+
+    def advance(self, dt_s, torque_steps_nm):
+        self.advanced += len(torque_steps_nm[0]) == 10
+        super().advance(dt_s, torque_steps_nm)
+
+
+class _StepByStep:
+    """`inner` without its whole-cycle `advance`: SimBench steps it substep by substep."""
+
+    def __init__(self, inner: FreeMotorPlant) -> None:
+        self._inner = inner
+
+    def __getattr__(self, name: str):
+        if name == "advance":
+            raise AttributeError(name)
+        return getattr(self._inner, name)
+
+
+def _torque_script(make_bench, plant, modes: tuple[int, ...]) -> list[tuple[int, bytes]]:
+    """Drives in `modes` (CST: a torque square wave; CSV: a speed one) by SDO, 120 SYNCs;
+    every frame the bench sent, and the shafts' final state."""
+    count = len(modes)
+    raw = make_bench([VirtualEpos4(n, n - 1) for n in range(1, count + 1)], plant)
+    raw.nmt(NmtCommand.START)
+    for n, mode in enumerate(modes, start=1):
+        raw.write(n, 0x6060, 0, mode, 1)
+        for controlword in (0x06, 0x07, 0x0F):
+            raw.write(n, 0x6040, 0, controlword, 2)
+    for k in range(120):
+        sign = 1 if (k // 30) % 2 == 0 else -1
+        for n, mode in enumerate(modes, start=1):
+            if mode == Mode.CST:
+                raw.write(n, 0x6071, 0, sign * 40 * n, 2, signed=True)
+            else:
+                raw.write(n, 0x60FF, 0, sign * 300 * n, 4, signed=True)
+        raw.sync()
+    shafts = [(plant.axis_position_rad(i), plant.axis_velocity_rad_s(i)) for i in range(count)]
+    return [(m.arbitration_id, bytes(m.data)) for m in raw.frames] + [(-1, repr(shafts).encode())]
+
+
+@pytest.mark.parametrize("modes", [(Mode.CST, Mode.CST, Mode.CST), (Mode.CST, Mode.CSV, Mode.CST)],
+                         ids=["all-torque", "one-speed-loop"])
+def test_a_cycle_in_one_plant_call_gives_the_same_frames_as_substep_by_substep(make_bench,
+                                                                               modes) -> None:
+    """Where every drive knows its torques for the cycle (CST) the plant runs the cycle in one
+    call; where one closes a loop in the drive (CSV) the bench steps it substep by substep
+    with the others' planned torques. Either way: bit for bit what stepping always gives."""
+    whole = _Counted([FreeMotorParams(coulomb_nm=1e-4)] * len(modes))
+    fused = _torque_script(make_bench, whole, modes)
+    stepped = _torque_script(make_bench, _StepByStep(
+        FreeMotorPlant([FreeMotorParams(coulomb_nm=1e-4)] * len(modes))), modes)
+    assert fused == stepped
+    all_torque = Mode.CSV not in modes
+    assert (whole.advanced >= 120) if all_torque else whole.advanced == 0
+    assert abs(eval(fused[-1][1])[0][1]) > 1.0  # the shafts did move

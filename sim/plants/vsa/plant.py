@@ -139,30 +139,68 @@ class VsaPlant:
 
         Raises PlantLimitError on the step the link strikes a stop or a spring its rating.
         """
+        self.advance(dt_s, ((torques_nm[0],), (torques_nm[1],)))
+
+    def advance(self, dt_s: float, torque_steps_nm: Sequence[Sequence[float]]) -> None:
+        """Substeps of `dt_s` (s) under motor torque commands torque_steps_nm[axis][k] (N m).
+
+        Velocity Verlet per substep (the position forces at the new positions, the velocity
+        forces at the old speeds), the state kept in locals between substeps and written back
+        before anything that reads it (a stop, a spring's rating, a broken spring) and at the
+        end: the same arithmetic as one substep at a time, at a fraction of the calls.
+        """
         n, g = self._n, self._g
         n1 = n + 1.0
-        vq, vc, vf = self._v
-        t1 = g * vsa.motor_shaft_torque(self._motor1, torques_nm[0], g * (n1 * vq - n * vc))
-        t2 = g * vsa.motor_shaft_torque(self._motor2, torques_nm[1], g * (n1 * vf - n * vc))
-        fq, fc, ff = n1 * t1 - self._damping * vq, -n * (t1 + t2), n1 * t2
+        motor1, motor2, shaft_torque = self._motor1, self._motor2, vsa.motor_shaft_torque
+        damping, stop, half = self._damping, self._stop_rad, 0.5 * dt_s
+        gravity = self.load.gravity_moment_nm(self._mass_hung)
+        spring1, spring2 = self._spring1, self._spring2
+        torque1_at, torque2_at = spring1.torque, spring2.torque
+        low1, high1, low2, high2 = spring1.low_rad, spring1.high_rad, spring2.low_rad, \
+            spring2.high_rad
         m = self._minv
-        aq = m[0] * fq + m[1] * fc + m[2] * ff
-        ac = m[3] * fq + m[4] * fc + m[5] * ff
-        af = m[6] * fq + m[7] * fc + m[8] * ff
-        pq, pc, pf = self._position_acceleration
-        half = 0.5 * dt_s
-        vq += half * (pq + aq)
-        vc += half * (pc + ac)
-        vf += half * (pf + af)
         q, c, f2 = self._x
-        q, c, f2 = q + dt_s * vq, c + dt_s * vc, f2 + dt_s * vf
-        self.time_s += dt_s
-        if not self._held and (q > self._stop_rad or q < -self._stop_rad):
-            self._strike_stop(q, c, f2, (vq, vc, vf))
-        self._x = (q, c, f2)
-        pq, pc, pf = self._update_position_forces()
-        self._v = (vq + half * (pq + aq), vc + half * (pc + ac), vf + half * (pf + af))
-        self._velocity_forces = (fq, fc, ff)
+        vq, vc, vf = self._v
+        pq, pc, pf = self._position_acceleration
+        fq = fc = ff = position_q = 0.0
+        for command1, command2 in zip(*torque_steps_nm, strict=True):
+            t1 = g * shaft_torque(motor1, command1, g * (n1 * vq - n * vc))
+            t2 = g * shaft_torque(motor2, command2, g * (n1 * vf - n * vc))
+            fq, fc, ff = n1 * t1 - damping * vq, -n * (t1 + t2), n1 * t2
+            aq = m[0] * fq + m[1] * fc + m[2] * ff
+            ac = m[3] * fq + m[4] * fc + m[5] * ff
+            af = m[6] * fq + m[7] * fc + m[8] * ff
+            vq += half * (pq + aq)
+            vc += half * (pc + ac)
+            vf += half * (pf + af)
+            q, c, f2 = q + dt_s * vq, c + dt_s * vc, f2 + dt_s * vf
+            self.time_s += dt_s
+            if not self._held and (q > stop or q < -stop):
+                self._strike_stop(q, c, f2, (vq, vc, vf))
+            position_q, position_c, position_f = -gravity * math.sin(q), -torque1_at(c), \
+                -torque2_at(f2)
+            pq = m[0] * position_q + m[1] * position_c + m[2] * position_f
+            pc = m[3] * position_q + m[4] * position_c + m[5] * position_f
+            pf = m[6] * position_q + m[7] * position_c + m[8] * position_f
+            vq, vc, vf = vq + half * (pq + aq), vc + half * (pc + ac), vf + half * (pf + af)
+            if self._stop_side or not (low1 <= c <= high1 and low2 <= f2 <= high2) \
+                    or self._over != (False, False) or self._broken is not None:
+                self._store((q, c, f2), (vq, vc, vf), position_q, (pq, pc, pf), (fq, fc, ff))
+                self._leave_stop_or_check_springs()
+                m = self._minv
+                pq, pc, pf = self._position_acceleration
+        self._store((q, c, f2), (vq, vc, vf), position_q, (pq, pc, pf), (fq, fc, ff))
+
+    def _store(self, x: Vec3, v: Vec3, position_force_q: float, position_acceleration: Vec3,
+               velocity_forces: Vec3) -> None:
+        """Write back the state `advance` keeps in locals."""
+        self._x, self._v, self._velocity_forces = x, v, velocity_forces
+        self._position_force_q, self._position_acceleration = (position_force_q,
+                                                               position_acceleration)
+
+    def _leave_stop_or_check_springs(self) -> None:
+        """After a substep off the nominal path: leave a stop the link pulls away from, raise
+        PlantLimitError for a spring beyond its rating or broken."""
         if self._stop_side and self._stop_side * self._reaction_nm() < 0.0:
             self._stop_side = 0
             self._select_inverse()

@@ -39,3 +39,16 @@ def test_integrator_does_not_wind_up_while_saturated():
     assert loops.demand_nm < 0.05
     loops.reset()
     assert loops.torque_nm == 0.0 and loops.demand_nm == 0.0
+
+
+@pytest.mark.parametrize("demand_nm", [0.05, -0.5, 0.2])
+def test_a_cycles_torques_in_one_call_are_those_of_one_call_per_substep(demand_nm) -> None:
+    loops = [ServoLoops(LoopGains(1.0, 1.0, 1.0, current_time_constant_s=1e-3), limit_nm=0.2)
+             for _ in range(2)]
+    for cycle in range(3):
+        demand = demand_nm * (cycle + 1)
+        one_by_one = [loops[0].torque(DT, demand) for _ in range(10)]
+        assert loops[1].torque_steps(DT, demand, 10) == one_by_one
+        assert [loops[1].torque_nm, loops[1].demand_nm, loops[1].limited] == [
+            loops[0].torque_nm, loops[0].demand_nm, loops[0].limited]
+    assert loops[1].limited == (abs(demand_nm) * 3 > 0.2)

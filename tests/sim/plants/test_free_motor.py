@@ -78,3 +78,25 @@ def test_invalid_parameters_are_refused():
         FreeMotorParams(stop_low_rad=1.0, stop_high_rad=0.0)
     with pytest.raises(ValueError, match="axis names"):
         FreeMotorPlant([FreeMotorParams()], names=("a", "b"))
+
+
+def test_a_cycle_in_one_call_is_the_same_as_substep_by_substep():
+    params = [FreeMotorParams(inertia_kg_m2=J, coulomb_nm=0.002, viscous_nm_s_per_rad=1e-4,
+                              stop_low_rad=-0.05, stop_high_rad=0.05),
+              FreeMotorParams(inertia_kg_m2=2 * J)]
+    stepped, whole = FreeMotorPlant(params), FreeMotorPlant(params)
+    at_stop = 0
+    for cycle in range(400):
+        series = [[0.03 * math.sin(0.05 * cycle) + 1e-3 * k for k in range(10)],
+                  [-0.004 + 1e-4 * k for k in range(10)]]
+        for k in range(10):
+            stepped.step(DT, [series[0][k], series[1][k]])
+        whole.advance(DT, series)
+        at_stop += abs(whole.axis_position_rad(0)) == 0.05
+    for axis in range(2):
+        assert whole.axis_position_rad(axis) == stepped.axis_position_rad(axis)
+        assert whole.axis_velocity_rad_s(axis) == stepped.axis_velocity_rad_s(axis)
+        assert whole.read_sensor(f"motor{axis + 1}_torque_nm") == stepped.read_sensor(
+            f"motor{axis + 1}_torque_nm")
+    assert whole.time_s == stepped.time_s
+    assert at_stop > 10  # it rested on a stop on the way

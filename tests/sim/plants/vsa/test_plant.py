@@ -283,3 +283,61 @@ def test_a_broken_spring_is_reported_with_the_next_step_and_carries_no_torque() 
     plant.step(DT, (0.0, 0.0))  # reported once
     with pytest.raises(ValueError, match="unknown fault 'break_spring:3'"):
         plant.inject_fault("break_spring:3")
+
+
+def _cycles(plant: VsaPlant, cycles: int, push_nm: float, hold_rad: float, *,
+            whole_cycles: bool) -> list[tuple[float, str]]:
+    """`cycles` 1 ms cycles of 10 substeps, motor 1 pushing with a torque rising over each
+    cycle, motor 2 servoed to `hold_rad` once a cycle: as one `advance` per cycle or one
+    `step` per substep. Returns the plant limits raised, with the time."""
+    events = []
+    for _ in range(cycles):
+        series = ([push_nm * (0.5 + 0.05 * k) for k in range(10)],
+                  [servo(plant, 1, hold_rad)] * 10)
+        try:
+            if whole_cycles:
+                plant.advance(DT, series)
+            else:
+                for command1, command2 in zip(*series, strict=True):
+                    plant.step(DT, (command1, command2))
+        except PlantLimitError as error:
+            events.append((plant.time_s, str(error)))
+    return events
+
+
+@pytest.mark.parametrize("case", ["stop-strike-and-release", "spring-over-rating",
+                                  "broken-spring", "pendulum"])
+def test_a_whole_cycle_in_one_call_is_the_same_as_substep_by_substep(case: str) -> None:
+    """`advance` keeps the state in locals across substeps: the same arithmetic, the same
+    limits at the same substep, the same state after them, as `step` once per substep."""
+    plants = []
+    for whole_cycles in (False, True):
+        plant = plant_with(spring_torque_limit_nm=5.0) if case == "spring-over-rating" \
+            else plant_with(link={"test_mass_hung": case == "pendulum"})
+        preset = plant.model.preset_max_rad
+        hold = plant.model.stage_ratio * preset
+        full = plant.model.motor1.max_torque_nm
+        if case == "stop-strike-and-release":
+            place_at_preset(plant, preset, link_rad=1.99)
+            events = _cycles(plant, 800, 0.2 * full, hold, whole_cycles=whole_cycles)
+            events += _cycles(plant, 300, -0.2 * full, hold, whole_cycles=whole_cycles)
+        elif case == "spring-over-rating":
+            plant.operator_action("clamp_output")
+            events = _cycles(plant, 2000, full, 0.0, whole_cycles=whole_cycles)
+        elif case == "broken-spring":
+            place_at_preset(plant, preset)
+            events = _cycles(plant, 5, 0.0, hold, whole_cycles=whole_cycles)
+            plant.inject_fault("break_spring:2")
+            events += _cycles(plant, 200, 0.0, hold, whole_cycles=whole_cycles)
+        else:
+            plant.set_state((0.2, -0.3, 0.35), (0.5, 0.0, -0.05))
+            events = _cycles(plant, 1000, 0.0, 0.0, whole_cycles=whole_cycles)
+        plants.append((plant.state, plant.time_s, plant.clamp_torque_nm(),
+                       plant.read_sensor("output_encoder_counts"), events))
+    assert plants[0] == plants[1]
+    events = plants[0][4]
+    expected = {"stop-strike-and-release": "link hit its hard stop",
+                "spring-over-rating": "spring S1 over-extended", "broken-spring": "spring S2 broke",
+                "pendulum": None}[case]
+    assert (expected is None) == (not events)
+    assert expected is None or events[0][1].startswith(expected)
