@@ -27,7 +27,6 @@ plant with the true ones. Elementwise on numpy arrays unless the docstring says 
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models.arrays import Array
+from models.arrays import Array, BoolArray
 from models.springs import FourBarSpring, SinhSpring, SpringElement
 
 
@@ -192,16 +191,13 @@ class Equilibrium:
     """Torques the motor shafts exert to hold (N m), motor 1 and motor 2."""
 
 
-def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
-                tau_ext: ArrayLike = 0.0) -> Equilibrium:
-    """Equilibrium of the link under the external torque `tau_ext` (N m) at th1, th2 (rad).
-
-    Raises ValueError when the springs cannot carry the load within their travel.
-    """
+def _spring_bracket(p: VsaParams, th2: Array, tau: Array
+                    ) -> tuple[Array, Array, Callable[[Array], tuple[Array, Array]]]:
+    """The range (lo, hi) of the spring-1 angle c (rad) inside both springs' travel at preset
+    th2 (rad), and the equilibrium residual in c (N m) with its slope under the link torque
+    `tau` (N m). Raises ValueError when the preset itself is beyond the travel."""
     n = p.harmonic_ratio
     rho = n / (n + 1.0)
-    th1, th2, tau = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (th1, th2,
-                                                                             tau_ext)))
     t1, t2 = p.spring1.travel_rad, p.spring2.travel_rad
     lo = np.maximum(-t1, (-(n + 1.0) * t2 - th2) / n)
     hi = np.minimum(t1, ((n + 1.0) * t2 - th2) / n)
@@ -213,6 +209,27 @@ def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
         value = p.spring1.torque(c) + rho * (p.spring2.torque(f2) - tau)
         return value, p.spring1.stiffness(c) + rho * rho * p.spring2.stiffness(f2)
 
+    return lo, hi, residual
+
+
+def carried(p: VsaParams, th2: ArrayLike, tau_ext: ArrayLike) -> BoolArray:
+    """Where the springs carry the link torque `tau_ext` (N m) at preset th2 (rad) within
+    their travel (elementwise). Raises ValueError when the preset is beyond the travel."""
+    th2, tau = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (th2, tau_ext)))
+    lo, hi, residual = _spring_bracket(p, th2, tau)
+    return (residual(lo)[0] <= 0.0) & (residual(hi)[0] >= 0.0)
+
+
+def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
+                tau_ext: ArrayLike = 0.0) -> Equilibrium:
+    """Equilibrium of the link under the external torque `tau_ext` (N m) at th1, th2 (rad).
+
+    Raises ValueError when the springs cannot carry the load within their travel.
+    """
+    n = p.harmonic_ratio
+    th1, th2, tau = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (th1, th2,
+                                                                             tau_ext)))
+    lo, hi, residual = _spring_bracket(p, th2, tau)
     if np.any(residual(lo)[0] > 0.0) or np.any(residual(hi)[0] < 0.0):
         raise ValueError(f"springs cannot carry {np.max(np.abs(tau)):.4g} N m within travel")
     c = solve_increasing(residual, lo, hi)
@@ -296,30 +313,38 @@ def eq21_motor1(p: VsaParams, link_rad: ArrayLike, th2: ArrayLike) -> Array:
 # --- limits ------------------------------------------------------------------------------
 
 
-def _held_margin(p: VsaParams, th2: float, direction: int, tau: float, motor2: bool,
-                 spring_torque_limit_nm: float) -> float:
-    """Smallest remaining margin (relative, > 0: held) at the load direction * tau (N m) and
-    preset th2 (rad): of motor 2 (when `motor2`) and of both springs against their rating."""
+def _held_margins(p: VsaParams, th2: float, direction: int, tau: Array, motor2: bool,
+                  spring_torque_limit_nm: float) -> Array:
+    """Smallest remaining margins (relative, > 0: held) at the loads direction * tau (N m,
+    an array) and preset th2 (rad): of motor 2 (when `motor2`) and of both springs against
+    their rating; -1 where the springs cannot carry the load at all."""
+    load = direction * np.asarray(tau, dtype=float)
+    margins = np.full(load.shape, -1.0)
     try:
-        eq = equilibrium(p, 0.0, th2, direction * tau)
+        held = carried(p, th2, load)
     except ValueError:
-        return -1.0
-    springs = 1.0 - max(abs(float(p.spring1.torque(eq.c_rad))),
-                        abs(float(p.spring2.torque(eq.f2_rad)))) / spring_torque_limit_nm
-    if not motor2:
-        return springs
-    return min(springs, 1.0 - abs(float(eq.motor_torques_nm[1])) / p.motor2.max_torque_nm)
+        return margins
+    if held.any():
+        eq = equilibrium(p, 0.0, th2, load[held])
+        springs = 1.0 - np.maximum(np.abs(p.spring1.torque(eq.c_rad)),
+                                   np.abs(p.spring2.torque(eq.f2_rad))) / spring_torque_limit_nm
+        margins[held] = springs if not motor2 else np.minimum(
+            springs, 1.0 - np.abs(eq.motor_torques_nm[1]) / p.motor2.max_torque_nm)
+    return margins
 
 
-def _first_loss(margin: Callable[[float], float], upper: float, samples: int = 200) -> float:
-    """The smallest tau in [0, upper] where `margin(tau)` first drops below 0, else upper."""
+def _first_loss(margins: Callable[[Array], Array], upper: float, samples: int = 200) -> float:
+    """The smallest tau in [0, upper] where `margins(tau)` first drops below 0, else upper:
+    the grid in one vectorised call, then the root in the first interval that loses."""
     from scipy.optimize import brentq  # here, not at import: `bench show` stays fast
 
     grid = np.linspace(0.0, upper, samples + 1)
-    for low, high in itertools.pairwise(grid):
-        if margin(high) < 0.0:
-            return brentq(margin, low, high, xtol=1e-9)
-    return upper
+    lost = np.flatnonzero(margins(grid[1:]) < 0.0)
+    if lost.size == 0:
+        return upper
+    i = int(lost[0])
+    return brentq(lambda tau: float(margins(np.array([tau]))[0]), grid[i], grid[i + 1],
+                  xtol=1e-9)
 
 
 def max_link_torque(p: VsaParams, th2: float, direction: int = 1,
@@ -330,20 +355,20 @@ def max_link_torque(p: VsaParams, th2: float, direction: int = 1,
     the torque ends where the first of them reaches its `max_torque_nm` (static: no friction)
     or a spring its rating `spring_torque_limit_nm` (N m), or the springs their travel.
     """
-    def margin(tau: float) -> float:
-        return _held_margin(p, th2, direction, tau, True, spring_torque_limit_nm)
+    def margins(tau: Array) -> Array:
+        return _held_margins(p, th2, direction, tau, True, spring_torque_limit_nm)
 
-    if margin(0.0) < 0.0:
+    if margins(np.zeros(1))[0] < 0.0:
         raise ValueError(f"motor 2 or the springs cannot hold preset {th2} rad")
-    return _first_loss(margin, p.motor_to_link_ratio * p.motor1.max_torque_nm)
+    return _first_loss(margins, p.motor_to_link_ratio * p.motor1.max_torque_nm)
 
 
 def rated_link_torque(p: VsaParams, th2: float, direction: int,
                       spring_torque_limit_nm: float, upper_nm: float) -> float:
     """Largest |tau_ext| (N m, up to `upper_nm`) at preset th2 (rad) with the load sign
     `direction` before a spring reaches `spring_torque_limit_nm` (N m); scalar."""
-    return _first_loss(lambda tau: _held_margin(p, th2, direction, tau, False,
-                                                spring_torque_limit_nm), upper_nm)
+    return _first_loss(lambda tau: _held_margins(p, th2, direction, tau, False,
+                                                 spring_torque_limit_nm), upper_nm)
 
 
 def motor_shaft_torque(motor: MotorParams, command_nm: float, speed_rad_s: float) -> float:

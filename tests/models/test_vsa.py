@@ -124,6 +124,21 @@ def test_equilibrium_refuses_presets_beyond_the_spring_travel() -> None:
         vsa.equilibrium(SINH, 0.0, 0.0, 1e4)
 
 
+@pytest.mark.parametrize("preset_rad", [0.0, 1.0])
+def test_carried_is_where_the_equilibrium_exists(preset_rad) -> None:
+    """Elementwise what the scalar equilibrium says: it solves where carried, raises where not
+    (the sinh springs' torque is finite at the end of their travel)."""
+    loads = np.linspace(-1e4, 1e4, 41)
+    held = vsa.carried(SINH, preset_rad, loads)
+    assert held.any() and not held.all()
+    for load, ok in zip(loads, held, strict=True):
+        if ok:
+            vsa.equilibrium(SINH, 0.0, preset_rad, load)
+        else:
+            with pytest.raises(ValueError, match="cannot carry"):
+                vsa.equilibrium(SINH, 0.0, preset_rad, load)
+
+
 def test_max_link_torque_is_set_by_the_weaker_motor() -> None:
     gear = P.motor_to_link_ratio
     assert vsa.max_link_torque(P, P.preset_max_rad, 1) == pytest.approx(
