@@ -89,6 +89,10 @@ class SpringElement(Protocol):
         """Stiffness d2E/dq2 (N m/rad) at q (rad)."""
         ...
 
+    def torque_and_stiffness(self, q: ArrayLike) -> tuple[Array, Array]:
+        """(torque, stiffness) at q in one pass: what an equilibrium solve needs per step."""
+        ...
+
 
 @dataclass(frozen=True)
 class SinhSpring:
@@ -120,6 +124,10 @@ class SinhSpring:
         """a b cosh(b q) (N m/rad)."""
         b = self.rate_per_rad
         return self.torque_scale_nm * b * np.cosh(b * np.asarray(q, dtype=float))
+
+    def torque_and_stiffness(self, q: ArrayLike) -> tuple[Array, Array]:
+        """(a sinh(b q), a b cosh(b q))."""
+        return self.torque(q), self.stiffness(q)
 
 
 @dataclass(frozen=True)
@@ -164,8 +172,13 @@ class FourBarSpring:
 
     def stiffness(self, q: ArrayLike) -> Array:
         """k (beta'^2 + beta beta'') (N m/rad)."""
+        return self.torque_and_stiffness(q)[1]
+
+    def torque_and_stiffness(self, q: ArrayLike) -> tuple[Array, Array]:
+        """(k beta beta', k (beta'^2 + beta beta'')) from one evaluation of the linkage."""
         beta, d_beta, dd_beta = four_bar_angle(self, q)
-        return self.torsion_rate_nm_per_rad * (d_beta**2 + beta * dd_beta)
+        k = self.torsion_rate_nm_per_rad
+        return k * beta * d_beta, k * (d_beta**2 + beta * dd_beta)
 
 
 def four_bar_angle(spring: FourBarSpring, q: ArrayLike) -> tuple[Array, Array, Array]:

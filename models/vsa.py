@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models.arrays import Array, BoolArray
+from models.arrays import Array, BoolArray, IntArray
 from models.springs import FourBarSpring, SinhSpring, SpringElement
 
 
@@ -191,11 +191,16 @@ class Equilibrium:
     """Torques the motor shafts exert to hold (N m), motor 1 and motor 2."""
 
 
-def _spring_bracket(p: VsaParams, th2: Array, tau: Array
-                    ) -> tuple[Array, Array, Callable[[Array], tuple[Array, Array]]]:
+Residual = Callable[[Array, IntArray], tuple[Array, Array]]
+"""f(x, where): the (value, slope) of an elementwise function at x, for the elements `where`
+(flat indices) of the problem it belongs to."""
+
+
+def _spring_bracket(p: VsaParams, th2: Array, tau: Array) -> tuple[Array, Array, Residual]:
     """The range (lo, hi) of the spring-1 angle c (rad) inside both springs' travel at preset
     th2 (rad), and the equilibrium residual in c (N m) with its slope under the link torque
-    `tau` (N m). Raises ValueError when the preset itself is beyond the travel."""
+    `tau` (N m), for flat element indices. Raises ValueError when the preset itself is
+    beyond the travel."""
     n = p.harmonic_ratio
     rho = n / (n + 1.0)
     t1, t2 = p.spring1.travel_rad, p.spring2.travel_rad
@@ -203,13 +208,20 @@ def _spring_bracket(p: VsaParams, th2: Array, tau: Array
     hi = np.minimum(t1, ((n + 1.0) * t2 - th2) / n)
     if np.any(lo >= hi):
         raise ValueError(f"preset beyond the spring travel: th2 up to {np.max(np.abs(th2))} rad")
+    flat_th2, flat_tau = th2.ravel(), tau.ravel()
 
-    def residual(c: Array) -> tuple[Array, Array]:
-        f2 = (th2 + n * c) / (n + 1.0)
-        value = p.spring1.torque(c) + rho * (p.spring2.torque(f2) - tau)
-        return value, p.spring1.stiffness(c) + rho * rho * p.spring2.stiffness(f2)
+    def residual(c: Array, where: IntArray) -> tuple[Array, Array]:
+        f2 = (flat_th2[where] + n * c) / (n + 1.0)
+        torque1, stiffness1 = p.spring1.torque_and_stiffness(c)
+        torque2, stiffness2 = p.spring2.torque_and_stiffness(f2)
+        return torque1 + rho * (torque2 - flat_tau[where]), stiffness1 + rho * rho * stiffness2
 
     return lo, hi, residual
+
+
+def _at(f: Residual, x: Array) -> Array:
+    """f's values at x, all elements."""
+    return f(x.ravel(), np.arange(x.size))[0].reshape(x.shape)
 
 
 def carried(p: VsaParams, th2: ArrayLike, tau_ext: ArrayLike) -> BoolArray:
@@ -217,7 +229,7 @@ def carried(p: VsaParams, th2: ArrayLike, tau_ext: ArrayLike) -> BoolArray:
     their travel (elementwise). Raises ValueError when the preset is beyond the travel."""
     th2, tau = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (th2, tau_ext)))
     lo, hi, residual = _spring_bracket(p, th2, tau)
-    return (residual(lo)[0] <= 0.0) & (residual(hi)[0] >= 0.0)
+    return (_at(residual, lo) <= 0.0) & (_at(residual, hi) >= 0.0)
 
 
 def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
@@ -230,7 +242,7 @@ def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
     th1, th2, tau = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (th1, th2,
                                                                              tau_ext)))
     lo, hi, residual = _spring_bracket(p, th2, tau)
-    if np.any(residual(lo)[0] > 0.0) or np.any(residual(hi)[0] < 0.0):
+    if np.any(_at(residual, lo) > 0.0) or np.any(_at(residual, hi) < 0.0):
         raise ValueError(f"springs cannot carry {np.max(np.abs(tau)):.4g} N m within travel")
     c = solve_increasing(residual, lo, hi)
     f2 = (th2 + n * c) / (n + 1.0)
@@ -240,27 +252,33 @@ def equilibrium(p: VsaParams, th1: ArrayLike, th2: ArrayLike,
                        (-tau / gear, p.spring2.torque(f2) / gear))
 
 
-def solve_increasing(f: Callable[[Array], tuple[Array, Array]], lo: Array, hi: Array,
-                     tol: float = 1e-14, iterations: int = 200) -> Array:
+def solve_increasing(f: Residual, lo: Array, hi: Array, tol: float = 1e-14,
+                     iterations: int = 200) -> Array:
     """Root of increasing f in [lo, hi] elementwise: Newton steps kept in a shrinking bracket.
 
-    `f(x)` returns (value, slope); a slope of NaN falls back to bisection.
+    `f(x, where)` returns (value, slope) for the elements `where`; a slope of NaN falls back
+    to bisection. Each element stops once its step is within tol of it, so the elements
+    still moving are the only ones evaluated.
     """
-    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    shape = np.shape(lo)
+    lo, hi = np.array(lo, dtype=float).ravel(), np.array(hi, dtype=float).ravel()
     x = 0.5 * (lo + hi)
+    moving = np.arange(x.size)
     for _ in range(iterations):
-        value, slope = f(x)
-        lo = np.where(value < 0.0, x, lo)
-        hi = np.where(value > 0.0, x, hi)
+        xm, low, high = x[moving], lo[moving], hi[moving]
+        value, slope = f(xm, moving)
+        low = np.where(value < 0.0, xm, low)
+        high = np.where(value > 0.0, xm, high)
         with np.errstate(invalid="ignore", divide="ignore"):
-            newton = x - value / slope
-        inside = np.isfinite(newton) & (newton > lo) & (newton < hi)
-        step = np.where(inside, newton, 0.5 * (lo + hi)) - x
+            newton = xm - value / slope
+        inside = np.isfinite(newton) & (newton > low) & (newton < high)
+        step = np.where(inside, newton, 0.5 * (low + high)) - xm
         step = np.where(value == 0.0, 0.0, step)
-        x = x + step
-        if np.all(np.abs(step) <= tol * (1.0 + np.abs(x))):
+        x[moving], lo[moving], hi[moving] = xm + step, low, high
+        moving = moving[np.abs(step) > tol * (1.0 + np.abs(xm + step))]
+        if moving.size == 0:
             break
-    return x
+    return x.reshape(shape)
 
 
 def unloaded_link_angle(p: VsaParams, th1: ArrayLike, th2: ArrayLike) -> Array:
@@ -290,8 +308,10 @@ def preset_for_stiffness(p: VsaParams, sigma_nm_per_rad: ArrayLike) -> Array:
     n = p.harmonic_ratio
     top = (1.0 - 1e-9) * (2.0 * n + 1.0) * min(p.spring1.travel_rad, p.spring2.travel_rad)
 
-    def excess(th2: Array) -> tuple[Array, Array]:
-        return stiffness_at(p, th2) - sigma, np.full_like(th2, np.nan)
+    flat_sigma = sigma.ravel()
+
+    def excess(th2: Array, where: IntArray) -> tuple[Array, Array]:
+        return stiffness_at(p, th2) - flat_sigma[where], np.full_like(th2, np.nan)
 
     return solve_increasing(excess, np.zeros_like(sigma), np.full_like(sigma, top), tol=1e-12)
 
@@ -371,19 +391,35 @@ def rated_link_torque(p: VsaParams, th2: float, direction: int,
                                                  spring_torque_limit_nm), upper_nm)
 
 
+def motor_torque_law(motor: MotorParams) -> Callable[[float, float], float]:
+    """motor_shaft_torque of `motor` as a function of (command (N m), shaft speed (rad/s)),
+    its constants bound once: the plant calls it twice per substep."""
+    stall, no_load, top = motor.stall_torque_nm, motor.no_load_speed_rad_s, motor.max_torque_nm
+    coulomb, knee = motor.coulomb_friction_nm, motor.friction_speed_rad_s
+    viscous = motor.viscous_friction_nm_s_per_rad
+
+    def shaft_torque(command_nm: float, speed_rad_s: float) -> float:
+        line = stall * speed_rad_s / no_load
+        upper, lower = stall - line, -stall - line
+        if upper > top:
+            upper = top
+        if lower < -top:
+            lower = -top
+        torque = lower if command_nm < lower else command_nm
+        if torque > upper:
+            torque = upper
+        return torque - (coulomb * speed_rad_s / (abs(speed_rad_s) + knee)
+                         + viscous * speed_rad_s)
+
+    return shaft_torque
+
+
 def motor_shaft_torque(motor: MotorParams, command_nm: float, speed_rad_s: float) -> float:
     """Net torque on the rotor (N m) for a torque command at a shaft speed (rad/s); scalar.
 
     The command is clipped to the amplifier and supply-voltage limits, friction is subtracted.
     """
-    line = motor.stall_torque_nm * speed_rad_s / motor.no_load_speed_rad_s
-    upper = min(motor.max_torque_nm, motor.stall_torque_nm - line)
-    lower = max(-motor.max_torque_nm, -motor.stall_torque_nm - line)
-    torque = min(max(command_nm, lower), upper)
-    friction = (motor.coulomb_friction_nm * speed_rad_s
-                / (abs(speed_rad_s) + motor.friction_speed_rad_s)
-                + motor.viscous_friction_nm_s_per_rad * speed_rad_s)
-    return torque - friction
+    return motor_torque_law(motor)(command_nm, speed_rad_s)
 
 
 def motor_top_speed(motor: MotorParams, viscous_load_nm_s_per_rad: float = 0.0) -> float:

@@ -131,3 +131,14 @@ def test_four_bar_rejects_linkages_without_a_toggle(args: tuple[float, float, fl
 def test_sinh_rejects_non_positive_parameters() -> None:
     with pytest.raises(ValueError, match="sinh spring"):
         SinhSpring(0.0175, -1.0, 0.02)
+
+
+@settings(max_examples=100, deadline=None)
+@given(spring=st.one_of(four_bars, st.builds(SinhSpring, st.floats(0.01, 5.0),
+                                              st.floats(1.0, 200.0), st.floats(0.01, 0.5))),
+       fractions=st.lists(st.floats(-0.97, 0.97), min_size=1, max_size=20))
+def test_torque_and_stiffness_in_one_pass_are_torque_and_stiffness(spring, fractions) -> None:
+    q = np.array(fractions) * spring.travel_rad
+    torque, stiffness = spring.torque_and_stiffness(q)
+    np.testing.assert_array_equal(torque, spring.torque(q))
+    np.testing.assert_array_equal(stiffness, spring.stiffness(q))

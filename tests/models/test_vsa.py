@@ -216,8 +216,25 @@ def test_sinh_design_has_table_i_stiffness_but_millisecond_presets() -> None:
 def test_solve_increasing_finds_roots_elementwise() -> None:
     targets = np.linspace(-5.0, 5.0, 11)
 
-    def cubic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return x**3 + x - targets, 3 * x**2 + 1
+    def cubic(x: np.ndarray, where: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return x**3 + x - targets[where], 3 * x**2 + 1
 
     root = vsa.solve_increasing(cubic, np.full(11, -10.0), np.full(11, 10.0))
     np.testing.assert_allclose(root**3 + root, targets, atol=1e-12)
+
+
+def test_a_motors_torque_law_is_its_shaft_torque_everywhere() -> None:
+    """The plant's bound law: motor_shaft_torque's clipping and friction, to the bit."""
+    rng = np.random.default_rng(3)
+    for motor in (P.motor1, P.motor2):
+        law = vsa.motor_torque_law(motor)
+        commands = rng.uniform(-3.0, 3.0, 500) * motor.max_torque_nm
+        speeds = rng.uniform(-1.5, 1.5, 500) * motor.no_load_speed_rad_s
+        for command, speed in zip(commands.tolist(), speeds.tolist(), strict=True):
+            line = motor.stall_torque_nm * speed / motor.no_load_speed_rad_s
+            clipped = min(max(command, max(-motor.max_torque_nm, -motor.stall_torque_nm - line)),
+                          min(motor.max_torque_nm, motor.stall_torque_nm - line))
+            friction = (motor.coulomb_friction_nm * speed
+                        / (abs(speed) + motor.friction_speed_rad_s)
+                        + motor.viscous_friction_nm_s_per_rad * speed)
+            assert law(command, speed) == clipped - friction

@@ -93,6 +93,7 @@ class VsaPlant:
         self._n = self.model.harmonic_ratio
         self._g = self.model.stage_ratio
         self._motor1, self._motor2 = self.model.motor1, self.model.motor2
+        self._motor_laws = (vsa.motor_torque_law(self._motor1), vsa.motor_torque_law(self._motor2))
         limit = self.params.spring_torque_limit_nm
         spring1 = SpringTable(self.model.spring1, limit)
         self._spring1: SpringTable | _BrokenSpring = spring1
@@ -151,7 +152,7 @@ class VsaPlant:
         """
         n, g = self._n, self._g
         n1 = n + 1.0
-        motor1, motor2, shaft_torque = self._motor1, self._motor2, vsa.motor_shaft_torque
+        torque1_of, torque2_of = self._motor_laws
         damping, stop, half = self._damping, self._stop_rad, 0.5 * dt_s
         gravity = self.load.gravity_moment_nm(self._mass_hung)
         spring1, spring2 = self._spring1, self._spring2
@@ -164,8 +165,8 @@ class VsaPlant:
         pq, pc, pf = self._position_acceleration
         fq = fc = ff = position_q = 0.0
         for command1, command2 in zip(*torque_steps_nm, strict=True):
-            t1 = g * shaft_torque(motor1, command1, g * (n1 * vq - n * vc))
-            t2 = g * shaft_torque(motor2, command2, g * (n1 * vf - n * vc))
+            t1 = g * torque1_of(command1, g * (n1 * vq - n * vc))
+            t2 = g * torque2_of(command2, g * (n1 * vf - n * vc))
             fq, fc, ff = n1 * t1 - damping * vq, -n * (t1 + t2), n1 * t2
             aq = m[0] * fq + m[1] * fc + m[2] * ff
             ac = m[3] * fq + m[4] * fc + m[5] * ff
