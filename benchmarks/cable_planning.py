@@ -66,7 +66,7 @@ def main() -> None:
     verdict = "PASS" if seconds < CIRCLE_GOAL_S else "FAIL"
     print(f"velocity-limited circle plan ({len(path)} points, {MAX_SPEED_M_S * 1e3:.0f} mm/s, "
           f"dt {DT_S} s): {seconds:.3f} s, goal < {CIRCLE_GOAL_S} s: {verdict}")
-    print(f"  per point {seconds / len(path) * 1e3:.2f} ms (SLSQP iterations mean "
+    print(f"  per point {seconds / len(path) * 1e3:.2f} ms (SQP iterations mean "
           f"{plan.iterations.mean():.1f}; all feasible: {bool(plan.feasible.all())}; "
           f"peak speed {plan.peak_speed_m_s() * 1e3:.2f} mm/s)")
     seconds, _ = timed(lambda: plan_raw(PARAMS, path, objective, dt_s=DT_S), 1)

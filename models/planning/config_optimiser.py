@@ -2,14 +2,18 @@
 
 minimise C(K(l)) over the slider positions l subject to P f + w = 0 at the pose, slider travel
 and spring extensions inside their limits. Tension-only mode moves the l1 sliders with the base
-(l2) fixed; base reconfiguration moves all six. SLSQP with analytic gradients of the cost, of
-the equilibrium and of the extensions (models.cable_point.slider_sensitivities, one
-configuration in plain floats). Starts are fixed-base equilibria (tension_line) that already
-hold the pose: the nominal base first, then the best of a vectorised screening of random ones.
+(l2) fixed; base reconfiguration moves all six. The solver is the planner's own SQP
+(models.planning.sqp: damped BFGS, exact QP directions, L1 merit line search, SLSQP's method
+and tolerance) on analytic gradients of the cost, of the equilibrium and of the extensions
+(models.cable_point.slider_sensitivities, one configuration in plain floats); the result is
+then put exactly on the equilibrium line (models.planning.tension_point) and described from
+one more evaluation there. Starts are fixed-base equilibria (tension_line) that already hold
+the pose: the nominal base first, then the best of a vectorised screening of random ones.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -17,20 +21,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from models import cable_point
-from models.arrays import Array, IntArray
-from models.cable_robot import (
-    CableRobotParams,
-    spring_extensions,
-    stiffness_matrix,
-)
+from models.arrays import Array
+from models.cable_robot import CableRobotParams, stiffness_matrix
+from models.planning import tension_point
 from models.planning.limits import (
     DEFAULT_LIMITS,
     ConstraintMargins,
     PlanningLimits,
-    constraint_margins,
+    point_margins,
 )
 from models.planning.objectives import Objective
-from models.planning.tension_line import hold_pose, tension_line
+from models.planning.sqp import Evaluation, minimise
+from models.planning.tension_line import tension_line
 
 NOMINAL_BASE_L2_M: tuple[float, float, float] = (0.18, 0.18, 0.18)   # mid-travel base
 _MAX_ITER = 200
@@ -86,66 +88,57 @@ class ConfigurationResult:
         return np.concatenate([self.l1_m, self.l2_m])
 
 
-def _free_sliders(mode: PlanningMode) -> IntArray:
-    """Indices into the six sliders (l1 then l2) that the optimiser moves."""
-    return np.arange(3) if mode is PlanningMode.TENSION_ONLY else np.arange(6)
+def _free_sliders(mode: PlanningMode) -> int:
+    """How many of the six sliders (l1 then l2), from the first, the optimiser moves."""
+    return 3 if mode is PlanningMode.TENSION_ONLY else 6
 
 
 class ConfigurationProblem:
-    """Cost and constraints of eq. 7 on the free sliders, all from one cached evaluation."""
+    """Cost and constraints of eq. 7 on the free sliders, all from one evaluation."""
 
-    def __init__(self, p: CableRobotParams, pose_m: Array, objective: Objective,
-                 free: IntArray, fixed_m: Array, w: Array, limits: PlanningLimits) -> None:
-        self.p, self.pose, self.objective, self.free, self.fixed, self.w = (
-            p, pose_m, objective, free, fixed_m, w)
+    def __init__(self, p: CableRobotParams, pose_m: Array, objective: Objective, n_free: int,
+                 fixed_m: Array, w: Array, limits: PlanningLimits) -> None:
+        """n_free: the optimiser moves the first n_free of the six sliders (3: l1, 6: all)."""
+        self.p, self.pose, self.objective, self.n_free, self.fixed = (
+            p, pose_m, objective, n_free, fixed_m)
         self.ext_lo, self.ext_hi = limits.extension_range_m(p)
         self.force_scale = 1.0 / float(np.mean(p.spring_rate_n_per_m))   # N -> m of spring
         self.x, self.y = float(pose_m[0]), float(pose_m[1])
-        self._key: bytes | None = None
+        self.wx, self.wy = float(w[0]), float(w[1])
 
     def sliders(self, z: Array) -> Array:
         """All six slider positions (m) with the free ones set to z."""
         s = self.fixed.copy()
-        s[self.free] = z
+        s[:self.n_free] = z
         return s
 
-    def _evaluate(self, z: Array) -> None:
-        """Cost, constraints and their gradients at z in one pass over the cables, on the
-        one-configuration fast path (models.cable_point)."""
-        key = z.tobytes()
-        if key == self._key:
-            return
+    def evaluate(self, z: Array) -> Evaluation:
+        """Cost (its gradient in 1/m), equilibrium (in m of spring: N over the mean rate) and
+        extension range (m) at z with their Jacobians, in one pass over the cables on the
+        one-configuration fast path (models.cable_point), gathered into one array."""
         s = self.sliders(z).tolist()
         sens = cable_point.slider_sensitivities(self.p, (s[0], s[1], s[2]), (s[3], s[4], s[5]),
                                                 self.x, self.y)
         cost, d_a, d_b, d_c = self.objective.cost_terms(*sens.stiffness)
-        grad = [d_a * k00 + d_b * k01 + d_c * k11
-                for k00, k01, k11 in (*sens.d_k_d_l1, *sens.d_k_d_l2)]
-        force_jac = np.array([*sens.d_force_d_l1, *sens.d_force_d_l2]).T
-        e = np.array(sens.extensions_m)
-        ext_jac = np.hstack([np.eye(3), np.diag(sens.d_extension_d_l2)])
-        self.cost, self.grad = float(cost), np.array(grad)[self.free]
-        self.eq = (np.array(sens.cable_force_n) + self.w) * self.force_scale
-        self.eq_jac = force_jac[:, self.free] * self.force_scale
-        self.ineq = np.concatenate([e - self.ext_lo, self.ext_hi - e])
-        self.ineq_jac = np.vstack([ext_jac, -ext_jac])[:, self.free]
-        self._key = key
-
-    def fun(self, z: Array) -> tuple[float, Array]:
-        """The cost at z and its gradient over the free sliders (1/m), for SLSQP."""
-        self._evaluate(z)
-        return self.cost, self.grad
-
-    def constraints(self) -> list[dict]:
-        """SLSQP's constraint dicts: the equilibrium (eq) and the extension range (ineq),
-        each with its Jacobian, read from the same cached evaluation as the cost."""
-        def field(name: str):
-            def get(z: Array) -> Array:
-                self._evaluate(z)
-                return getattr(self, name)
-            return get
-        return [{"type": "eq", "fun": field("eq"), "jac": field("eq_jac")},
-                {"type": "ineq", "fun": field("ineq"), "jac": field("ineq_jac")}]
+        forces = (*sens.d_force_d_l1, *sens.d_force_d_l2)
+        de, e = sens.d_extension_d_l2, sens.extensions_m
+        # e_i - lower with its gradient: 1 on slider i1, de_i/dl_i2 on slider i2
+        lower_rows = [[float(i == j) for j in range(3)] + [de[i] * (i == j) for j in range(3)]
+                      + [e[i] - self.ext_lo] for i in range(3)]
+        table = np.array([         # rows: cost, eq x2, ineq x6; columns: 6 sliders, value
+            [d_a * k00 + d_b * k01 + d_c * k11
+             for k00, k01, k11 in (*sens.d_k_d_l1, *sens.d_k_d_l2)] + [float(cost)],
+            [*(f[0] * self.force_scale for f in forces),
+             (sens.cable_force_n[0] + self.wx) * self.force_scale],
+            [*(f[1] * self.force_scale for f in forces),
+             (sens.cable_force_n[1] + self.wy) * self.force_scale],
+            *lower_rows,
+            *([-v for v in row[:6]] + [self.ext_hi - e[i]] for i, row in enumerate(lower_rows)),
+        ])
+        n = self.n_free
+        return Evaluation(cost=float(cost), gradient=table[0, :n], eq=table[1:3, 6],
+                          eq_jacobian=table[1:3, :n], ineq=table[3:, 6],
+                          ineq_jacobian=table[3:, :n])
 
 
 def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
@@ -154,7 +147,7 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
                   external_force_n: ArrayLike = (0.0, 0.0),
                   limits: PlanningLimits = DEFAULT_LIMITS, n_starts: int = 1
                   ) -> ConfigurationResult:
-    """One SLSQP run from start_m (6,) (l1 then l2, m) inside the box [lower_m, upper_m] (6,).
+    """One SQP run from start_m (6,) (l1 then l2, m) inside the box [lower_m, upper_m] (6,).
 
     The box defaults to the slider travel; trajectories narrow it to the velocity limit. In
     tension-only mode the l2 entries of start_m are the fixed base. The optimiser meets the
@@ -164,31 +157,33 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
     pose = np.asarray(pose_m, dtype=float)
     w = np.asarray(external_force_n, dtype=float)
     start = np.asarray(start_m, dtype=float)
-    free = _free_sliders(mode)
+    n_free = _free_sliders(mode)
     lo = np.full(6, p.slider_travel_m[0]) if lower_m is None else np.asarray(lower_m, float)
     hi = np.full(6, p.slider_travel_m[1]) if upper_m is None else np.asarray(upper_m, float)
-    from scipy.optimize import minimize  # here, not at import: `bench show` stays fast
-
-    problem = ConfigurationProblem(p, pose, objective, free, start, w, limits)
-    run = minimize(problem.fun, np.clip(start[free], lo[free], hi[free]), jac=True,
-                   method="SLSQP", bounds=list(zip(lo[free], hi[free], strict=True)),
-                   constraints=problem.constraints(),
-                   options={"maxiter": _MAX_ITER, "ftol": _FTOL})
-    s = problem.sliders(run.x)
-    held = hold_pose(p, s, pose, lo, hi, limits.extension_range_m(p), w)
-    s = s if held is None else held
-    margins = constraint_margins(p, s[:3], s[3:], pose, w)
-    k = stiffness_matrix(p, s[:3], s[3:], pose)
-    extensions = spring_extensions(p, s[:3], s[3:], pose)
-    cost, _ = objective.cost(k)
+    problem = ConfigurationProblem(p, pose, objective, n_free, start, w, limits)
+    run = minimise(problem.evaluate, start[:n_free], lo[:n_free], hi[:n_free], ftol=_FTOL,
+                   max_iter=_MAX_ITER)
+    solved = problem.sliders(run.z).tolist()
+    held = tension_point.hold_pose(p, solved, problem.x, problem.y, lo.tolist(), hi.tolist(),
+                                   limits.extension_range_m(p), (float(w[0]), float(w[1])))
+    s = solved if held is None else held
+    sens = cable_point.slider_sensitivities(p, (s[0], s[1], s[2]), (s[3], s[4], s[5]),
+                                            problem.x, problem.y)
+    k00, k01, k11 = sens.stiffness
+    k = np.array([[k00, k01], [k01, k11]])
+    centre, radius = 0.5 * (k00 + k11), math.hypot(0.5 * (k00 - k11), k01)
+    extensions = np.array(sens.extensions_m)
+    margins = point_margins(p, s, sens.extensions_m, (sens.cable_force_n[0] + float(w[0]),
+                                                      sens.cable_force_n[1] + float(w[1])))
+    sliders = np.array(s)
     return ConfigurationResult(
-        l1_m=s[:3], l2_m=s[3:], pose_m=pose, stiffness_n_per_m=k,
-        eigenvalues_n_per_m=np.linalg.eigvalsh(k).astype(np.float64, copy=False),
+        l1_m=sliders[:3], l2_m=sliders[3:], pose_m=pose, stiffness_n_per_m=k,
+        eigenvalues_n_per_m=np.array([centre - radius, centre + radius]),
         tensions_n=np.asarray(p.spring_rate_n_per_m) * extensions,
         extensions_m=extensions, objective_value=float(objective.value(k)),
-        cost=float(cost), margins=margins,
-        converged=bool(run.success), feasible=bool(margins.satisfied(limits.equilibrium_tol_n)),
-        iterations=int(run.nit), message=str(run.message), start_m=start,
+        cost=float(objective.cost_terms(k00, k01, k11)[0]), margins=margins,
+        converged=run.converged, feasible=bool(margins.satisfied(limits.equilibrium_tol_n)),
+        iterations=run.iterations, message=run.message, start_m=start,
         objective=objective, mode=mode, external_force_n=w, n_starts=n_starts, params=p,
         limits=limits)
 
@@ -243,7 +238,7 @@ def optimise_configuration(p: CableRobotParams, pose_m: ArrayLike, objective: Ob
                            external_force_n: ArrayLike = (0.0, 0.0), n_starts: int = 8,
                            seed: int = 0, limits: PlanningLimits = DEFAULT_LIMITS
                            ) -> ConfigurationResult:
-    """Best of n_starts SLSQP runs at pose_m (2,) in m: feasible runs first, then lowest cost.
+    """Best of n_starts SQP runs at pose_m (2,) in m: feasible runs first, then lowest cost.
 
     A run that stops short of the optimiser's own tolerance (its line search finding no
     further descent) still counts when its configuration meets every limit.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,3 +63,15 @@ def constraint_margins(p: CableRobotParams, l1: ArrayLike, l2: ArrayLike, x: Arr
         extension_high_m=p.max_spring_extension_m - e.max(axis=-1),
         equilibrium_residual_n=np.linalg.norm(net, axis=-1),
     )
+
+
+def point_margins(p: CableRobotParams, sliders_m: Sequence[float], extensions_m: Sequence[float],
+                  net_force_n: tuple[float, float]) -> ConstraintMargins:
+    """constraint_margins of one configuration from what its evaluation already gives: its six
+    sliders (m), spring extensions (m) and net force P f + w (N), in plain floats."""
+    lo, hi = p.slider_travel_m
+    travel, low, high, residual = np.array([
+        min(min(s - lo, hi - s) for s in sliders_m), min(extensions_m),
+        p.max_spring_extension_m - max(extensions_m), math.hypot(*net_force_n)])
+    return ConstraintMargins(travel_m=travel, extension_low_m=low, extension_high_m=high,
+                             equilibrium_residual_n=residual)

@@ -6,7 +6,8 @@ linear in l1 (f_i = k_i (l_i1 + l_i2 + d_i - l0_i) while taut). The solutions fo
 f = f_p + a n with f_p = -P^T (P P^T)^-1 w the least-norm particular solution and
 n = (u2 x u3, u3 x u1, u1 x u2) the internal-tension null vector of P (all positive when x is
 inside the pulley triangle, i.e. under force closure). Used for the soft (minimum-tension)
-trajectory and for feasible optimiser starts. Vectorised over leading axes; SI units.
+trajectory and for feasible optimiser starts. Vectorised over leading axes; SI units (one
+configuration at a time, with the step that holds a pose: models.planning.tension_point).
 """
 
 from __future__ import annotations
@@ -86,21 +87,3 @@ def tension_line(p: CableRobotParams, l2: ArrayLike, x: ArrayLike,
     direction = direction / np.max(np.abs(direction), axis=-1, keepdims=True)
     return TensionLine(base_extension_m=f_p / k, direction=direction,
                        l1_offset_m=l1_for_extensions(p, l2, x, 0.0))
-
-
-def hold_pose(p: CableRobotParams, sliders_m: ArrayLike, pose_m: ArrayLike, lower_m: ArrayLike,
-              upper_m: ArrayLike, extension_range_m: tuple[float, float],
-              external_force_n: ArrayLike = (0.0, 0.0)) -> Array | None:
-    """Sliders (6,) in m that hold pose_m exactly, keeping the base of sliders_m (6,).
-
-    l1 becomes the point of the fixed-base equilibrium line nearest the l1 of sliders_m among
-    those inside the box [lower_m, upper_m] (6,) and extension_range_m; None if there is none.
-    """
-    s = np.asarray(sliders_m, dtype=float)
-    line = tension_line(p, s[3:], pose_m, external_force_n)
-    a_lo, a_hi = line.feasible_range(extension_range_m, np.asarray(lower_m)[:3],
-                                     np.asarray(upper_m)[:3])
-    if a_lo > a_hi:
-        return None
-    a = np.clip(line.nearest(s[:3]), a_lo, a_hi)
-    return np.concatenate([line.l1_m(a), s[3:]])

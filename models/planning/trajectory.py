@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 
 from models.arrays import Array, BoolArray, IntArray
 from models.cable_robot import CableRobotParams, stiffness_matrix
+from models.planning import tension_point
 from models.planning.config_optimiser import (
     NOMINAL_BASE_L2_M,
     ConfigurationResult,
@@ -36,7 +37,7 @@ from models.planning.limits import (
     constraint_margins,
 )
 from models.planning.objectives import Objective
-from models.planning.tension_line import hold_pose, tension_line
+from models.planning.tension_line import tension_line
 
 DEFAULT_SOFT_EXTENSION_M = 0.020
 
@@ -130,8 +131,10 @@ def _next_point(p: CableRobotParams, pose: Array, objective: Objective,
                 w: Array, limits: PlanningLimits) -> ConfigurationResult:
     """Optimise the next point inside its step box, from the previous sliders made to hold it."""
     lo, hi = _step_box(p, history, step_m, accel_step_m)
-    held = hold_pose(p, history[-1], pose, lo, hi, limits.extension_range_m(p), w)
-    start_m = history[-1] if held is None else held
+    held = tension_point.hold_pose(p, history[-1].tolist(), float(pose[0]), float(pose[1]),
+                                   lo.tolist(), hi.tolist(), limits.extension_range_m(p),
+                                   (float(w[0]), float(w[1])))
+    start_m = history[-1] if held is None else np.array(held)
     return optimise_from(p, pose, objective, start_m, mode=mode, lower_m=lo, upper_m=hi,
                          external_force_n=w, limits=limits)
 
@@ -148,7 +151,7 @@ def plan_velocity_limited(p: CableRobotParams, path_m: ArrayLike, objective: Obj
 
     start is the configuration at the first point; by default it is optimised there with
     n_starts starts. Each later point starts from the previous sliders with l1 moved onto the
-    new pose's equilibrium (tension_line.hold_pose). Where the acceleration box and the
+    new pose's equilibrium (tension_point.hold_pose). Where the acceleration box and the
     velocity box do not overlap, the velocity box wins (see peak_accel_m_s2). Raises
     InfeasiblePlanError at the first point that cannot be held (a velocity limit too low for
     the path, a pose outside the workspace).

@@ -21,6 +21,7 @@ from models.planning.config_optimiser import (
 )
 from models.planning.limits import DEFAULT_LIMITS
 from models.planning.objectives import Direction, Isotropy, MaxStiffness
+from models.planning.paths import circle_path
 
 P = CableRobotParams()
 CENTRE = np.zeros(2)
@@ -117,9 +118,10 @@ def test_cost_gradient_over_the_sliders_matches_finite_differences(objective) ->
     pose = np.array([0.02, 0.01])
     h = 1e-7
     for start in feasible_starts(P, pose, 10, mode=PlanningMode.BASE_RECONFIGURATION):
-        problem = ConfigurationProblem(P, pose, objective, np.arange(6), start, np.zeros(2),
+        problem = ConfigurationProblem(P, pose, objective, 6, start, np.zeros(2),
                                        DEFAULT_LIMITS)
-        cost, grad = problem.fun(start)
+        evaluation = problem.evaluate(start)
+        cost, grad = evaluation.cost, evaluation.gradient
         k = stiffness_matrix(P, start[:3], start[3:], pose)
         assert cost == pytest.approx(float(objective.cost(k)[0]), rel=1e-12, abs=1e-15)
         for j in range(6):
@@ -129,3 +131,14 @@ def test_cost_gradient_over_the_sliders_matches_finite_differences(objective) ->
             down = objective.cost(stiffness_matrix(P, start[:3] - step[:3],
                                                    start[3:] - step[3:], pose))[0]
             assert grad[j] == pytest.approx(float(up - down) / (2 * h), rel=1e-5, abs=1e-6)
+
+
+@pytest.mark.parametrize("index", range(0, 360, 45))
+def test_circle_points_are_within_one_percent_of_a_50_start_multistart(index) -> None:
+    """The per-point optimisation quality of the velocity-limited circle plan (whose own
+    points are box-limited): the default multistart against 50 starts."""
+    pose = circle_path()[index]
+    default = optimise_configuration(P, pose, MaxStiffness())
+    best = optimise_configuration(P, pose, MaxStiffness(), n_starts=50, seed=1)
+    assert default.feasible and best.feasible and default.converged
+    assert default.objective_value >= 0.99 * best.objective_value

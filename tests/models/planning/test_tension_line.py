@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from models.cable_robot import CableRobotParams, cable_force, spring_extensions
-from models.planning.tension_line import hold_pose, tension_line
+from models.planning.tension_line import tension_line
 
 P = CableRobotParams()
 L2 = np.array([0.10, 0.22, 0.28])
@@ -44,16 +44,3 @@ def test_feasible_range_is_empty_when_no_tension_fits() -> None:
     line = tension_line(P, np.full(3, 0.04), np.zeros(2))
     a_lo, a_hi = line.feasible_range((0.002, 0.003), *P.slider_travel_m)
     assert a_lo > a_hi
-
-
-def test_hold_pose_moves_l1_onto_the_equilibrium_inside_the_box(independent_check) -> None:
-    pose = np.array([0.01, -0.02])
-    line = tension_line(P, L2, pose - 0.005)                       # held 5 mm away
-    previous = np.concatenate([line.l1_m(0.05), L2])
-    lo, hi = previous - 0.02, previous + 0.02
-    held = hold_pose(P, previous, pose, lo, hi, (0.002, 0.098))
-    assert held is not None
-    independent_check(held[:3], held[3:], pose)
-    np.testing.assert_array_equal(held[3:], previous[3:])
-    assert np.all(held >= lo) and np.all(held <= hi)
-    assert hold_pose(P, previous, pose, previous, previous, (0.002, 0.098)) is None
