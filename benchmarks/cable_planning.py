@@ -4,7 +4,7 @@
 
 Prints forward kinetostatics solves per second (one vectorised call for 10,000 poses), the
 optimisation time per trajectory point (warm-started, velocity-limited; and cold, per point),
-and the time of the whole 360-point velocity-limited circle plan against its 2 s goal.
+and the time of the whole 360-point velocity-limited circle plan against its 0.5 s goal (issue 12).
 Figures are medians over the repeats, since the machine may be shared.
 """
 
@@ -26,7 +26,7 @@ PARAMS = CableRobotParams()
 N_POSES = 10_000
 DT_S = 0.1
 MAX_SPEED_M_S = 0.02
-CIRCLE_GOAL_S = 2.0
+CIRCLE_GOAL_S = 0.5
 
 
 def timed(run: Callable[[], object], repeats: int) -> tuple[float, object]:
@@ -63,9 +63,9 @@ def main() -> None:
     objective = MaxStiffness()
     seconds, plan = timed(lambda: plan_velocity_limited(
         PARAMS, path, objective, dt_s=DT_S, max_speed_m_s=MAX_SPEED_M_S), repeats)
-    verdict = "PASS" if seconds < CIRCLE_GOAL_S else "FAIL"
+    verdict = "PASS" if seconds <= CIRCLE_GOAL_S else "FAIL"
     print(f"velocity-limited circle plan ({len(path)} points, {MAX_SPEED_M_S * 1e3:.0f} mm/s, "
-          f"dt {DT_S} s): {seconds:.3f} s, goal < {CIRCLE_GOAL_S} s: {verdict}")
+          f"dt {DT_S} s): {seconds:.3f} s, goal <= {CIRCLE_GOAL_S} s: {verdict}")
     print(f"  per point {seconds / len(path) * 1e3:.2f} ms (SQP iterations mean "
           f"{plan.iterations.mean():.1f}; all feasible: {bool(plan.feasible.all())}; "
           f"peak speed {plan.peak_speed_m_s() * 1e3:.2f} mm/s)")

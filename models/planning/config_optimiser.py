@@ -73,6 +73,7 @@ class ConfigurationResult:
     converged: bool              # the optimiser reported success
     feasible: bool               # every limit met, recomputed from the final sliders
     iterations: int              # optimiser iterations of the returned run
+    active_rows: tuple[int, ...]  # the run's last active inequality rows (SQPResult.active)
     message: str
     start_m: Array               # (6,) l1 then l2 the returned run started from
     objective: Objective
@@ -102,7 +103,8 @@ class ConfigurationProblem:
         self.p, self.pose, self.objective, self.n_free, self.fixed = (
             p, pose_m, objective, n_free, fixed_m)
         self.ext_lo, self.ext_hi = limits.extension_range_m(p)
-        self.force_scale = 1.0 / float(np.mean(p.spring_rate_n_per_m))   # N -> m of spring
+        rates = p.spring_rate_n_per_m
+        self.force_scale = len(rates) / math.fsum(rates)   # N -> m of spring: 1 / mean rate
         self.x, self.y = float(pose_m[0]), float(pose_m[1])
         self.wx, self.wy = float(w[0]), float(w[1])
 
@@ -145,14 +147,16 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
                   start_m: ArrayLike, *, mode: PlanningMode = PlanningMode.BASE_RECONFIGURATION,
                   lower_m: ArrayLike | None = None, upper_m: ArrayLike | None = None,
                   external_force_n: ArrayLike = (0.0, 0.0),
-                  limits: PlanningLimits = DEFAULT_LIMITS, n_starts: int = 1
-                  ) -> ConfigurationResult:
+                  limits: PlanningLimits = DEFAULT_LIMITS, n_starts: int = 1,
+                  active_rows: tuple[int, ...] = ()) -> ConfigurationResult:
     """One SQP run from start_m (6,) (l1 then l2, m) inside the box [lower_m, upper_m] (6,).
 
     The box defaults to the slider travel; trajectories narrow it to the velocity limit. In
     tension-only mode the l2 entries of start_m are the fixed base. The optimiser meets the
     equilibrium only to its tolerance, so its l1 is then moved (by nanometres) onto the exact
     equilibrium line of its base where that stays inside the box and extension range.
+    active_rows: the active_rows of a run on a nearby problem in the same mode (the previous
+    trajectory point), the solver's guess of the constraints that will bind.
     """
     pose = np.asarray(pose_m, dtype=float)
     w = np.asarray(external_force_n, dtype=float)
@@ -162,7 +166,7 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
     hi = np.full(6, p.slider_travel_m[1]) if upper_m is None else np.asarray(upper_m, float)
     problem = ConfigurationProblem(p, pose, objective, n_free, start, w, limits)
     run = minimise(problem.evaluate, start[:n_free], lo[:n_free], hi[:n_free], ftol=_FTOL,
-                   max_iter=_MAX_ITER)
+                   max_iter=_MAX_ITER, active=active_rows)
     solved = problem.sliders(run.z).tolist()
     held = tension_point.hold_pose(p, solved, problem.x, problem.y, lo.tolist(), hi.tolist(),
                                    limits.extension_range_m(p), (float(w[0]), float(w[1])))
@@ -183,7 +187,7 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
         extensions_m=extensions, objective_value=float(objective.value(k)),
         cost=float(objective.cost_terms(k00, k01, k11)[0]), margins=margins,
         converged=run.converged, feasible=bool(margins.satisfied(limits.equilibrium_tol_n)),
-        iterations=run.iterations, message=run.message, start_m=start,
+        iterations=run.iterations, active_rows=run.active, message=run.message, start_m=start,
         objective=objective, mode=mode, external_force_n=w, n_starts=n_starts, params=p,
         limits=limits)
 

@@ -132,6 +132,7 @@ class _DualActiveSet:
 
 
 def _dot(a: list[float], b: list[float]) -> float:
+    """sum a_i b_i over the shorter of a and b."""
     return sum(map(operator.mul, a, b))
 
 
@@ -142,7 +143,7 @@ def _cholesky(a: list[list[float]]) -> list[list[float]] | None:
     for i, row in enumerate(a):
         li: list[float] = []
         for j in range(i):
-            li.append((row[j] - _dot(li, low[j][:j])) / low[j][j])
+            li.append((row[j] - _dot(li, low[j])) / low[j][j])   # _dot stops at len(li) = j
         pivot = row[i] - _dot(li, li)
         if pivot <= _DEPENDENT * row[i]:
             return None

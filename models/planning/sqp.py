@@ -17,6 +17,7 @@ wrapper, whose argument handling cost more than the problem itself at a few vari
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -46,7 +47,10 @@ class Evaluation:
 
     def violations(self) -> Array:
         """|c_eq| then max(-c_in, 0): how far each constraint is from holding."""
-        return np.concatenate([np.abs(self.eq), np.maximum(-self.ineq, 0.0)])
+        violations = np.empty(len(self.eq) + len(self.ineq))
+        np.abs(self.eq, out=violations[:len(self.eq)])
+        np.maximum(-self.ineq, 0.0, out=violations[len(self.eq):])
+        return violations
 
     def lagrangian_gradient(self, multipliers: Array) -> Array:
         """grad f - J^T multipliers (n,) over the equality then inequality rows."""
@@ -64,32 +68,38 @@ class SQPResult:
     converged: bool
     iterations: int        # search directions taken
     evaluations: int
+    active: tuple[int, ...]  # the last QP's active inequality rows: a guess for a nearby run
     message: str
 
 
 def minimise(evaluate: Callable[[Array], Evaluation], z0: Array, lower: Array, upper: Array,
-             *, ftol: float = 1e-10, max_iter: int = 100) -> SQPResult:
-    """Minimise f from z0 (clipped into [lower, upper]) under the constraints of evaluate."""
-    z = np.clip(z0, lower, upper)
+             *, ftol: float = 1e-10, max_iter: int = 100,
+             active: tuple[int, ...] = ()) -> SQPResult:
+    """Minimise f from z0 (clipped into [lower, upper]) under the constraints of evaluate.
+
+    active guesses the first QP's active inequality rows (numbered after the equalities: the
+    c_in rows, then the lower bounds, then the upper bounds), as SQPResult.active of a run on
+    a nearby problem gives them.
+    """
+    z = np.minimum(np.maximum(z0, lower), upper)
     at = evaluate(z)
     n_evaluations, resets = 1, 0
     hessian = inverse = np.eye(len(z))
     weights = np.zeros(len(at.eq) + len(at.ineq))
     violations = at.violations()
-    active: tuple[int, ...] = ()
-    box = np.vstack([np.eye(len(z)), -np.eye(len(z))])
+    rows = _QPRows(len(at.eq), len(at.ineq), len(z))
+    active = tuple(j for j in active if j < len(rows.rhs))
     for iteration in range(max_iter):
-        direction = _search_direction(at, z, inverse, lower, upper, box, active)
+        direction = _search_direction(at, z, inverse, lower, upper, rows, active)
         if direction is None:
-            return SQPResult(z, at, False, iteration, n_evaluations,
+            return SQPResult(z, at, False, iteration, n_evaluations, active,
                              "no search direction: the linearised constraints are "
                              "inconsistent even relaxed")
         d, multipliers, relaxed_by, active = direction
-        constraint_values = np.concatenate([at.eq, at.ineq])
         slope = float(at.gradient @ d)
-        optimality = abs(slope) + float(np.abs(multipliers) @ np.abs(constraint_values))
+        optimality = abs(slope) + float(np.abs(multipliers) @ np.abs(rows.constraint_values))
         if optimality < ftol and violations.sum() < ftol:
-            return SQPResult(z, at, True, iteration, n_evaluations,
+            return SQPResult(z, at, True, iteration, n_evaluations, active,
                              "optimality and constraint violation below ftol")
         wanted = _WEIGHT_MARGIN * np.abs(multipliers)
         weights = np.maximum(wanted, 0.5 * (weights + wanted))
@@ -98,13 +108,13 @@ def minimise(evaluate: Callable[[Array], Evaluation], z0: Array, lower: Array, u
         if merit_slope >= 0.0:
             resets += 1
             if resets > _MAX_RESETS:
-                return SQPResult(z, at, False, iteration, n_evaluations,
+                return SQPResult(z, at, False, iteration, n_evaluations, active,
                                  "positive directional derivative for the line search")
             hessian = inverse = np.eye(len(z))
             continue
         ratio = 1.0
         for tries in range(1, _LINE_TRIES + 2):
-            trial = np.clip(z + ratio * d, lower, upper)
+            trial = np.minimum(np.maximum(z + ratio * d, lower), upper)
             trial_at = evaluate(trial)
             trial_violations = trial_at.violations()
             n_evaluations += 1
@@ -115,25 +125,53 @@ def minimise(evaluate: Callable[[Array], Evaluation], z0: Array, lower: Array, u
                          _MIN_STEP_RATIO)
         step = trial - z
         if (trial_violations.sum() < ftol
-                and (abs(trial_at.cost - at.cost) < ftol or float(np.linalg.norm(step)) < ftol)):
-            return SQPResult(trial, trial_at, True, iteration + 1, n_evaluations,
+                and (abs(trial_at.cost - at.cost) < ftol or math.sqrt(step @ step) < ftol)):
+            return SQPResult(trial, trial_at, True, iteration + 1, n_evaluations, active,
                              "change of f and constraint violation below ftol")
         hessian, inverse = _damped_bfgs(hessian, inverse, step,
                                         trial_at.lagrangian_gradient(multipliers)
                                         - at.lagrangian_gradient(multipliers))
         z, at, violations = trial, trial_at, trial_violations
-    return SQPResult(z, at, False, max_iter, n_evaluations, "iteration limit reached")
+    return SQPResult(z, at, False, max_iter, n_evaluations, active, "iteration limit reached")
+
+
+class _QPRows:
+    """The QP's constraint rows N d >= b (equalities first, then c_in, then the box as I and
+    -I), kept in preallocated arrays whose constraint part each iteration overwrites: at a
+    few variables, building them afresh cost more than the arithmetic."""
+
+    def __init__(self, n_eq: int, n_in: int, n: int) -> None:
+        self.n_eq, self.n_c, self.n = n_eq, n_eq + n_in, n
+        self.normals = np.zeros((self.n_c + 2 * n, n))
+        self.normals[self.n_c:self.n_c + n] = np.eye(n)
+        self.normals[self.n_c + n:] = -np.eye(n)
+        self.rhs = np.zeros(self.n_c + 2 * n)
+
+    @property
+    def constraint_values(self) -> Array:
+        """c_eq then c_in (m_eq + m_in,) at the point last set."""
+        return -self.rhs[:self.n_c]
+
+    def set(self, at: Evaluation, z: Array, lower: Array, upper: Array) -> None:
+        """The rows linearised at z with evaluation at, for the box [lower, upper]."""
+        n_eq, n_c, n = self.n_eq, self.n_c, self.n
+        self.normals[:n_eq] = at.eq_jacobian
+        self.normals[n_eq:n_c] = at.ineq_jacobian
+        np.negative(at.eq, out=self.rhs[:n_eq])
+        np.negative(at.ineq, out=self.rhs[n_eq:n_c])
+        np.subtract(lower, z, out=self.rhs[n_c:n_c + n])
+        np.subtract(z, upper, out=self.rhs[n_c + n:])
 
 
 def _search_direction(at: Evaluation, z: Array, inverse_hessian: Array, lower: Array,
-                      upper: Array, box: Array,
+                      upper: Array, rows: _QPRows,
                       guess: tuple[int, ...]) -> tuple[Array, Array, float, tuple[int, ...]] | None:
     """Step d, constraint multipliers, the fraction 1 - delta of the linearised violation it
     removes (1 unless the QP had to be relaxed) and the QP's active rows, from the guess of
-    the previous iteration; None if even the relaxed QP fails. box: the rows I then -I."""
+    the previous iteration; None if even the relaxed QP fails. rows: set here, at z."""
     n, n_eq = len(z), len(at.eq)
-    normals = np.vstack([at.eq_jacobian, at.ineq_jacobian, box])
-    rhs = np.concatenate([-at.eq, -at.ineq, lower - z, z - upper])
+    rows.set(at, z, lower, upper)
+    normals, rhs = rows.normals, rows.rhs
     solution = solve_qp(inverse_hessian, at.gradient, normals, rhs, n_eq, guess=guess)
     if solution is not None:
         return solution.step, solution.multipliers[:n_eq + len(at.ineq)], 1.0, solution.active
@@ -178,7 +216,7 @@ def _damped_bfgs(hessian: Array, inverse: Array, step: Array, gradient_change: A
         y = theta * y + (1.0 - theta) * b_step
         sy = 0.2 * curvature
     inverse_y = inverse @ y
-    across = np.outer(step, inverse_y)
-    return (hessian + np.outer(y, y) / sy - np.outer(b_step, b_step) / curvature,
-            inverse - (across + across.T) / sy
-            + (1.0 + float(y @ inverse_y) / sy) / sy * np.outer(step, step))
+    across = step[:, None] * (inverse_y / sy)     # outer products by broadcasting: np.outer
+    return (hessian + (y / sy)[:, None] * y - (b_step / curvature)[:, None] * b_step,
+            inverse - across - across.T
+            + (1.0 + float(y @ inverse_y) / sy) / sy * (step[:, None] * step))
