@@ -71,6 +71,10 @@ class PdoLayout:
     entries: tuple[PdoEntry, ...]
     _struct: struct.Struct = field(init=False, repr=False, compare=False)
     _integers_only: bool = field(init=False, repr=False, compare=False)
+    can_id: int = field(init=False, repr=False, compare=False)
+    """11-bit CAN identifier (set once: read for every frame)."""
+    size: int = field(init=False, repr=False, compare=False)
+    """Frame data length in bytes."""
 
     def __post_init__(self) -> None:
         entries = tuple(entry if isinstance(entry, PdoEntry) else PdoEntry(*entry)
@@ -83,27 +87,19 @@ class PdoLayout:
                                  f"{entry.bits} bits of {datatypes.type_name(entry.data_type)}")
             codes.append(code)
         layout = struct.Struct("<" + "".join(codes))
+        object.__setattr__(self, "can_id", self.cob_id & COB_ID_MASK)
         if layout.size * 8 > MAX_BITS:
             raise ValueError(f"PDO 0x{self.can_id:03X} maps {layout.size * 8} bits, over 64")
         object.__setattr__(self, "entries", entries)
         object.__setattr__(self, "_struct", layout)
+        object.__setattr__(self, "size", layout.size)
         object.__setattr__(self, "_integers_only", not any(
             entry.data_type in datatypes.FLOAT_TYPES for entry in entries))
-
-    @property
-    def can_id(self) -> int:
-        """11-bit CAN identifier."""
-        return self.cob_id & COB_ID_MASK
 
     @property
     def valid(self) -> bool:
         """False when COB-ID bit 31 disables the PDO."""
         return not self.cob_id & COB_ID_INVALID
-
-    @property
-    def size(self) -> int:
-        """Frame data length in bytes."""
-        return self._struct.size
 
     def mapping_entries(self) -> tuple[int, ...]:
         """UNSIGNED32 values for mapping sub-indices 1..n."""

@@ -99,7 +99,10 @@ def _device_integer(value: float, objects: dict[int, tuple[str, int, int, int]],
     if entry is None:
         raise ValueError(f"0x{index:04X} takes no value in {unit}")
     name, data_type, low, high = entry
-    rounded = round(value) if math.isfinite(value) else None
+    try:
+        rounded = round(value)
+    except (OverflowError, ValueError):  # infinite, NaN
+        rounded = None
     if rounded is None or not low <= rounded <= high:
         raise ValueError(f"0x{index:04X} {name}: {value:.6g} {unit} outside "
                          f"{type_name(data_type)} range [{low}, {high}]")
