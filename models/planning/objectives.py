@@ -33,6 +33,10 @@ class Objective(Protocol):
     def value(self, k: ArrayLike) -> Array:
         """The paper's measure of K (..., 2, 2) in N/m."""
 
+    def value_terms(self, a: float, b: float, c: float) -> float:
+        """value of one K = [[a, b], [b, c]] in closed form: the planner's per point, where
+        a numpy eigen-decomposition of a 2x2 cost more than the rest of the result."""
+
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """Cost to minimise (...,) and its gradient with respect to K (..., 2, 2)."""
 
@@ -45,6 +49,12 @@ class Objective(Protocol):
 def _entries(k: ArrayLike) -> tuple[Array, Array, Array]:
     k = np.asarray(k, dtype=float)
     return k[..., 0, 0], 0.5 * (k[..., 0, 1] + k[..., 1, 0]), k[..., 1, 1]
+
+
+def _eigenvalues(a: float, b: float, c: float) -> tuple[float, float]:
+    """Eigenvalues (ascending) of K = [[a, b], [b, c]]: centre -+ half the spread R."""
+    centre, radius = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+    return centre - radius, centre + radius
 
 
 def _gradient(d_a: Array, d_b: Array, d_c: Array) -> Array:
@@ -74,6 +84,11 @@ class Isotropy:
         """lambda_max / lambda_min (...,) of K (..., 2, 2)."""
         lam = np.linalg.eigvalsh(np.asarray(k, dtype=float))
         return lam[..., 1] / lam[..., 0]
+
+    def value_terms(self, a: float, b: float, c: float) -> float:
+        """lambda_max / lambda_min of K = [[a, b], [b, c]]."""
+        low, high = _eigenvalues(a, b, c)
+        return high / low
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """s^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""
@@ -122,6 +137,13 @@ class Direction:
         v = vec[..., :, 1 if self.axis == "major" else 0]
         return np.abs(v @ np.array(self._unit()))
 
+    def value_terms(self, a: float, b: float, c: float) -> float:
+        """|v^T u| of K = [[a, b], [b, c]], the major axis at angle 1/2 atan2(2 b, a - c)."""
+        ux, uy = self._unit()
+        theta = 0.5 * math.atan2(2.0 * b, a - c)
+        cos, sin = math.cos(theta), math.sin(theta)
+        return abs(cos * ux + sin * uy) if self.axis == "major" else abs(cos * uy - sin * ux)
+
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """1 - 2 (v^T u)^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""
         return _cost(self, k)
@@ -153,6 +175,11 @@ class MaxStiffness:
         """lambda1^2 lambda2^2 / (lambda1^2 + lambda2^2) (...,) in (N/m)^2 of K (..., 2, 2)."""
         lam2 = np.linalg.eigvalsh(np.asarray(k, dtype=float)) ** 2
         return lam2[..., 0] * lam2[..., 1] / (lam2[..., 0] + lam2[..., 1])
+
+    def value_terms(self, a: float, b: float, c: float) -> float:
+        """lambda1^2 lambda2^2 / (lambda1^2 + lambda2^2) in (N/m)^2 of K = [[a, b], [b, c]]."""
+        low, high = _eigenvalues(a, b, c)
+        return low**2 * high**2 / (low**2 + high**2)
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
         """-value / reference^2 (...,) and its gradient with respect to K (..., 2, 2) in m/N."""

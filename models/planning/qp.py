@@ -55,18 +55,17 @@ def solve_qp(inverse_hessian: Array, linear: Array, normals: Array, rhs: Array, 
     if start is None:
         return None
     active, u = start
-    allowance = tol * (1.0 + np.abs(rhs))
-    multipliers = np.zeros(len(rhs))
+    met_at = target - tol * (1.0 + np.abs(rhs))   # slack M u - target counts from -allowance
     for _ in range(10 * (len(linear) + len(rhs)) + 10):
-        multipliers[:] = 0.0
-        multipliers[active] = u
-        slack = gram[n_eq:] @ multipliers - target[n_eq:] + allowance[n_eq:]
-        slack[[j - n_eq for j in active[n_eq:]]] = np.inf
-        p = int(np.argmin(slack)) if len(slack) else 0
+        slack = gram.take(active, 1) @ np.array(u) - met_at   # take: no fancy-index overhead
+        slack.put(active, np.inf)                  # the equalities and the active rows
+        p = int(slack.argmin()) if len(slack) else 0
         if not len(slack) or slack[p] >= 0.0:
+            multipliers = np.zeros(len(rhs))
+            multipliers[active] = u
             return QPSolution(multipliers @ nh - inverse_hessian @ linear, multipliers,
                               tuple(active[n_eq:]))
-        if not dual.add(n_eq + p, active, u):
+        if not dual.add(p, active, u):
             return None
     return None
 
@@ -76,7 +75,9 @@ class _DualActiveSet:
     the Cholesky factor of M on the active rows kept up to date (rows of a lower triangle)."""
 
     def __init__(self, gram: Array, target: Array, n_eq: int, n: int) -> None:
-        self.gram, self.target = gram.tolist(), target.tolist()
+        """gram stays an array: a step reads only the few rows it needs (as lists), whereas
+        converting all of M, mostly the box rows, cost more than the rest of a solve."""
+        self.gram, self.target = gram, target.tolist()
         self.n_eq, self.n = n_eq, n
         self.low: list[list[float]] = []
 
@@ -84,7 +85,7 @@ class _DualActiveSet:
         """Factor M on active afresh; False if its rows are (nearly) dependent."""
         if len(active) > self.n:
             return False
-        low = _cholesky([[self.gram[i][j] for j in active] for i in active])
+        low = _cholesky(self.gram.take(active, 0).take(active, 1).tolist())
         self.low = low or []
         return low is not None
 
@@ -103,7 +104,7 @@ class _DualActiveSet:
     def add(self, p: int, active: list[int], u: list[float]) -> bool:
         """Make row p active (Goldfarb-Idnani step 2), dropping inequalities as it must;
         active and u are updated in place. False if row p cannot be met."""
-        row_p = self.gram[p]
+        row_p = self.gram[p].tolist()
         u_p = 0.0
         while True:
             y = [row_p[i] for i in active]

@@ -72,3 +72,12 @@ def test_max_stiffness_is_paper_eq10() -> None:
     expected = lam[:, 0] ** 2 * lam[:, 1] ** 2 / (lam[:, 0] ** 2 + lam[:, 1] ** 2)
     np.testing.assert_allclose(MaxStiffness().value(k), expected, rtol=1e-12)
     np.testing.assert_allclose(MaxStiffness(reference_n_per_m=10.0).cost(k)[0], -expected / 100)
+
+
+@pytest.mark.parametrize("objective", [*OBJECTIVES, Direction((0.3, 1.0), "major")],
+                         ids=lambda o: repr(o))
+def test_value_terms_is_the_value_in_closed_form(objective) -> None:
+    """The planner's per-point closed form gives value to rounding on random K."""
+    k = stiffness_samples(2000, seed=3)
+    closed = [objective.value_terms(float(m[0, 0]), float(m[0, 1]), float(m[1, 1])) for m in k]
+    np.testing.assert_allclose(closed, objective.value(k), rtol=1e-12, atol=1e-12)
