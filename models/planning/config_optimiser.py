@@ -125,8 +125,10 @@ class ConfigurationProblem:
         forces = (*sens.d_force_d_l1, *sens.d_force_d_l2)
         de, e = sens.d_extension_d_l2, sens.extensions_m
         # e_i - lower with its gradient: 1 on slider i1, de_i/dl_i2 on slider i2
-        lower_rows = [[float(i == j) for j in range(3)] + [de[i] * (i == j) for j in range(3)]
-                      + [e[i] - self.ext_lo] for i in range(3)]
+        de0, de1, de2 = de
+        lower_rows = ([1.0, 0.0, 0.0, de0, 0.0, 0.0, e[0] - self.ext_lo],
+                      [0.0, 1.0, 0.0, 0.0, de1, 0.0, e[1] - self.ext_lo],
+                      [0.0, 0.0, 1.0, 0.0, 0.0, de2, e[2] - self.ext_lo])
         table = np.array([         # rows: cost, eq x2, ineq x6; columns: 6 sliders, value
             [d_a * k00 + d_b * k01 + d_c * k11
              for k00, k01, k11 in (*sens.d_k_d_l1, *sens.d_k_d_l2)] + [float(cost)],

@@ -67,9 +67,9 @@ def tension_line(p: CableRobotParams, l2: Floats3, x: float, y: float,
         d.append(math.sqrt(rx * rx + ry * ry))
         ux.append(rx / d[i])
         uy.append(ry / d[i])
-    g00 = sum(a * a for a in ux)
-    g01 = sum(a * b for a, b in zip(ux, uy, strict=True))
-    g11 = sum(b * b for b in uy)
+    g00 = ux[0] * ux[0] + ux[1] * ux[1] + ux[2] * ux[2]
+    g01 = ux[0] * uy[0] + ux[1] * uy[1] + ux[2] * uy[2]
+    g11 = uy[0] * uy[0] + uy[1] * uy[1] + uy[2] * uy[2]
     det = g00 * g11 - g01 * g01
     wx, wy = external_force_n
     vx, vy = (g11 * wx - g01 * wy) / det, (g00 * wy - g01 * wx) / det    # (P P^T)^-1 w
