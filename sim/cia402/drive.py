@@ -81,11 +81,6 @@ _QUICK_STOP_PROFILE_DECEL = frozenset({1, 5})  # 0x605A: brake with 0x6084 inste
 _QUICK_STOP_OPTION_DEFAULT = 2  # without 0x605A: brake with 0x6085, then SWITCH ON DISABLED
 _ABORT_CONNECTION_DEFAULT = 1  # without 0x6007: a lost master is a fault (CiA 402's default)
 _ABORT_COMMANDS = {2: Controlword.DISABLE_VOLTAGE, 3: Controlword.QUICK_STOP}
-
-
-def _follows_the_plant(_dt_s: float, _count: int) -> None:
-    """A torque that depends on the plant's state within the cycle (the quick-stop ramp)."""
-    return None
 """0x6007 option -> the command the drive gives itself when its master is lost."""
 COMMUNICATION_ERROR = 0x8100
 """EMCY / 0x603F code of a lost connection that no heartbeat timeout named (NMT stop)."""
@@ -94,6 +89,11 @@ STANDSTILL_RAD_S = 1.0
 counts as halted: target reached, or on to SWITCH ON DISABLED."""
 _LIMIT_MIN = (SOFTWARE_POSITION_LIMIT, 1)
 _LIMIT_MAX = (SOFTWARE_POSITION_LIMIT, 2)
+
+
+def _follows_the_plant(_dt_s: float, _count: int) -> None:
+    """A torque that depends on the plant's state within the cycle (the quick-stop ramp)."""
+    return None
 
 
 class VirtualCia402Drive(VirtualDrive):
