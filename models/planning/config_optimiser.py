@@ -102,6 +102,7 @@ class ConfigurationProblem:
         """n_free: the optimiser moves the first n_free of the six sliders (3: l1, 6: all)."""
         self.p, self.pose, self.objective, self.n_free, self.fixed = (
             p, pose_m, objective, n_free, fixed_m)
+        self.fixed_tail: list[float] = fixed_m[n_free:].tolist()   # the sliders not moved
         self.ext_lo, self.ext_hi = limits.extension_range_m(p)
         rates = p.spring_rate_n_per_m
         self.force_scale = len(rates) / math.fsum(rates)   # N -> m of spring: 1 / mean rate
@@ -118,27 +119,30 @@ class ConfigurationProblem:
         """Cost (its gradient in 1/m), equilibrium (in m of spring: N over the mean rate) and
         extension range (m) at z with their Jacobians, in one pass over the cables on the
         one-configuration fast path (models.cable_point), gathered into one array."""
-        s = self.sliders(z).tolist()
+        s = z.tolist() + self.fixed_tail
         sens = cable_point.slider_sensitivities(self.p, (s[0], s[1], s[2]), (s[3], s[4], s[5]),
                                                 self.x, self.y)
         cost, d_a, d_b, d_c = self.objective.cost_terms(*sens.stiffness)
-        forces = (*sens.d_force_d_l1, *sens.d_force_d_l2)
-        de, e = sens.d_extension_d_l2, sens.extensions_m
-        # e_i - lower with its gradient: 1 on slider i1, de_i/dl_i2 on slider i2
-        de0, de1, de2 = de
-        lower_rows = ([1.0, 0.0, 0.0, de0, 0.0, 0.0, e[0] - self.ext_lo],
-                      [0.0, 1.0, 0.0, 0.0, de1, 0.0, e[1] - self.ext_lo],
-                      [0.0, 0.0, 1.0, 0.0, 0.0, de2, e[2] - self.ext_lo])
-        table = np.array([         # rows: cost, eq x2, ineq x6; columns: 6 sliders, value
-            [d_a * k00 + d_b * k01 + d_c * k11
-             for k00, k01, k11 in (*sens.d_k_d_l1, *sens.d_k_d_l2)] + [float(cost)],
-            [*(f[0] * self.force_scale for f in forces),
-             (sens.cable_force_n[0] + self.wx) * self.force_scale],
-            [*(f[1] * self.force_scale for f in forces),
-             (sens.cable_force_n[1] + self.wy) * self.force_scale],
-            *lower_rows,
-            *([-v for v in row[:6]] + [self.ext_hi - e[i]] for i, row in enumerate(lower_rows)),
-        ])
+        scale, lo, hi = self.force_scale, self.ext_lo, self.ext_hi
+        (f0, f1, f2), (f3, f4, f5) = sens.d_force_d_l1, sens.d_force_d_l2
+        (e0, e1, e2), (de0, de1, de2) = sens.extensions_m, sens.d_extension_d_l2
+        fx, fy = sens.cable_force_n
+        table = np.array([   # rows: cost, eq x2, ineq x6; columns: 6 sliders, value
+            *[d_a * k00 + d_b * k01 + d_c * k11
+              for k00, k01, k11 in (*sens.d_k_d_l1, *sens.d_k_d_l2)], float(cost),
+            f0[0] * scale, f1[0] * scale, f2[0] * scale, f3[0] * scale, f4[0] * scale,
+            f5[0] * scale, (fx + self.wx) * scale,
+            f0[1] * scale, f1[1] * scale, f2[1] * scale, f3[1] * scale, f4[1] * scale,
+            f5[1] * scale, (fy + self.wy) * scale,
+            # e_i - lower with its gradient: 1 on slider i1, de_i/dl_i2 on slider i2
+            1.0, 0.0, 0.0, de0, 0.0, 0.0, e0 - lo,
+            0.0, 1.0, 0.0, 0.0, de1, 0.0, e1 - lo,
+            0.0, 0.0, 1.0, 0.0, 0.0, de2, e2 - lo,
+            # upper - e_i: the negated gradients
+            -1.0, -0.0, -0.0, -de0, -0.0, -0.0, hi - e0,
+            -0.0, -1.0, -0.0, -0.0, -de1, -0.0, hi - e1,
+            -0.0, -0.0, -1.0, -0.0, -0.0, -de2, hi - e2,
+        ]).reshape(9, 7)
         n = self.n_free
         return Evaluation(cost=float(cost), gradient=table[0, :n], eq=table[1:3, 6],
                           eq_jacobian=table[1:3, :n], ineq=table[3:, 6],

@@ -62,7 +62,7 @@ def solve_qp(inverse_hessian: Array, linear: Array, normals: Array, rhs: Array, 
         p = int(slack.argmin()) if len(slack) else 0
         if not len(slack) or slack[p] >= 0.0:
             multipliers = np.zeros(len(rhs))
-            multipliers[active] = u
+            multipliers.put(active, u)
             return QPSolution(multipliers @ nh - inverse_hessian @ linear, multipliers,
                               tuple(active[n_eq:]))
         if not dual.add(p, active, u):

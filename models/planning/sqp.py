@@ -47,10 +47,7 @@ class Evaluation:
 
     def violations(self) -> Array:
         """|c_eq| then max(-c_in, 0): how far each constraint is from holding."""
-        violations = np.empty(len(self.eq) + len(self.ineq))
-        np.abs(self.eq, out=violations[:len(self.eq)])
-        np.maximum(-self.ineq, 0.0, out=violations[len(self.eq):])
-        return violations
+        return np.abs(np.concatenate((self.eq, np.minimum(self.ineq, 0.0))))
 
     def lagrangian_gradient(self, multipliers: Array) -> Array:
         """grad f - J^T multipliers (n,) over the equality then inequality rows."""
@@ -97,14 +94,16 @@ def minimise(evaluate: Callable[[Array], Evaluation], z0: Array, lower: Array, u
                              "inconsistent even relaxed")
         d, multipliers, relaxed_by, active = direction
         slope = float(at.gradient @ d)
-        optimality = abs(slope) + float(np.abs(multipliers) @ np.abs(rows.constraint_values))
+        multiplier_sizes = np.abs(multipliers)
+        optimality = abs(slope) + float(multiplier_sizes @ rows.constraint_sizes)
         if optimality < ftol and violations.sum() < ftol:
             return SQPResult(z, at, True, iteration, n_evaluations, active,
                              "optimality and constraint violation below ftol")
-        wanted = _WEIGHT_MARGIN * np.abs(multipliers)
+        wanted = _WEIGHT_MARGIN * multiplier_sizes
         weights = np.maximum(wanted, 0.5 * (weights + wanted))
-        merit0 = at.cost + float(weights @ violations)
-        merit_slope = slope - float(weights @ violations) * relaxed_by
+        penalty = float(weights @ violations)
+        merit0 = at.cost + penalty
+        merit_slope = slope - penalty * relaxed_by
         if merit_slope >= 0.0:
             resets += 1
             if resets > _MAX_RESETS:
@@ -143,14 +142,14 @@ class _QPRows:
     def __init__(self, n_eq: int, n_in: int, n: int) -> None:
         self.n_eq, self.n_c, self.n = n_eq, n_eq + n_in, n
         self.normals = np.zeros((self.n_c + 2 * n, n))
-        self.normals[self.n_c:self.n_c + n] = np.eye(n)
-        self.normals[self.n_c + n:] = -np.eye(n)
+        np.fill_diagonal(self.normals[self.n_c:self.n_c + n], 1.0)
+        np.fill_diagonal(self.normals[self.n_c + n:], -1.0)
         self.rhs = np.zeros(self.n_c + 2 * n)
 
     @property
-    def constraint_values(self) -> Array:
-        """c_eq then c_in (m_eq + m_in,) at the point last set."""
-        return -self.rhs[:self.n_c]
+    def constraint_sizes(self) -> Array:
+        """|c_eq| then |c_in| (m_eq + m_in,) at the point last set."""
+        return np.abs(self.rhs[:self.n_c])
 
     def set(self, at: Evaluation, z: Array, lower: Array, upper: Array) -> None:
         """The rows linearised at z with evaluation at, for the box [lower, upper]."""
