@@ -30,7 +30,7 @@ from models.planning.limits import (
     PlanningLimits,
     point_margins,
 )
-from models.planning.objectives import Objective
+from models.planning.objectives import Objective, eigenvalues_of
 from models.planning.sqp import Evaluation, minimise
 from models.planning.tension_line import tension_line
 
@@ -181,14 +181,13 @@ def optimise_from(p: CableRobotParams, pose_m: ArrayLike, objective: Objective,
                                             problem.x, problem.y)
     k00, k01, k11 = sens.stiffness
     k = np.array([[k00, k01], [k01, k11]])
-    centre, radius = 0.5 * (k00 + k11), math.hypot(0.5 * (k00 - k11), k01)
     extensions = np.array(sens.extensions_m)
     margins = point_margins(p, s, sens.extensions_m, (sens.cable_force_n[0] + float(w[0]),
                                                       sens.cable_force_n[1] + float(w[1])))
     sliders = np.array(s)
     return ConfigurationResult(
         l1_m=sliders[:3], l2_m=sliders[3:], pose_m=pose, stiffness_n_per_m=k,
-        eigenvalues_n_per_m=np.array([centre - radius, centre + radius]),
+        eigenvalues_n_per_m=np.array(eigenvalues_of(k00, k01, k11)),
         tensions_n=np.asarray(p.spring_rate_n_per_m) * extensions,
         extensions_m=extensions, objective_value=objective.value_terms(k00, k01, k11),
         cost=float(objective.cost_terms(k00, k01, k11)[0]), margins=margins,

@@ -51,7 +51,7 @@ def _entries(k: ArrayLike) -> tuple[Array, Array, Array]:
     return k[..., 0, 0], 0.5 * (k[..., 0, 1] + k[..., 1, 0]), k[..., 1, 1]
 
 
-def _eigenvalues(a: float, b: float, c: float) -> tuple[float, float]:
+def eigenvalues_of(a: float, b: float, c: float) -> tuple[float, float]:
     """Eigenvalues (ascending) of K = [[a, b], [b, c]]: centre -+ half the spread R."""
     centre, radius = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
     return centre - radius, centre + radius
@@ -87,7 +87,7 @@ class Isotropy:
 
     def value_terms(self, a: float, b: float, c: float) -> float:
         """lambda_max / lambda_min of K = [[a, b], [b, c]]."""
-        low, high = _eigenvalues(a, b, c)
+        low, high = eigenvalues_of(a, b, c)
         return high / low
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
@@ -178,7 +178,7 @@ class MaxStiffness:
 
     def value_terms(self, a: float, b: float, c: float) -> float:
         """lambda1^2 lambda2^2 / (lambda1^2 + lambda2^2) in (N/m)^2 of K = [[a, b], [b, c]]."""
-        low, high = _eigenvalues(a, b, c)
+        low, high = eigenvalues_of(a, b, c)
         return low**2 * high**2 / (low**2 + high**2)
 
     def cost(self, k: ArrayLike) -> tuple[Array, Array]:
