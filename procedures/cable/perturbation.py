@@ -161,18 +161,19 @@ def _rooms(units: ArrayLike, stiffness_n_per_m: ArrayLike, pulling: ArrayLike,
     return np.minimum(*rooms)
 
 
-def choose_directions(units: Array, magnitudes: Array, minimum_n: float, count: int) -> Array:
+def choose_directions(units: Array, magnitudes: Array, minimum_n: float,
+                      count: int) -> NDArray[np.intp]:
     """Indices of up to `count` usable directions (force >= minimum_n), chosen one by one to
     lie as far as possible from those already chosen (the strongest first)."""
     usable = [int(i) for i in np.flatnonzero(magnitudes >= minimum_n)]
     if not usable:
-        return np.zeros(0, dtype=int)
+        return np.zeros(0, dtype=np.intp)
     chosen = [max(usable, key=lambda i: magnitudes[i])]
     while len(chosen) < min(count, len(usable)):
         rest = [i for i in usable if i not in chosen]
         chosen.append(max(rest, key=lambda i: min(
             float(np.arccos(np.clip(units[i] @ units[j], -1.0, 1.0))) for j in chosen)))
-    return np.array(sorted(chosen), dtype=int)
+    return np.array(sorted(chosen), dtype=np.intp)
 
 
 def identifies(units: Array) -> bool:
