@@ -135,6 +135,7 @@ class Cia402Drive(CanopenNode):
                            for n, target in enumerate(RPDO_OBJECTS.values(), start=1))
         self._rpdo_by_mode = dict(zip(RPDO_OBJECTS, self.rpdos, strict=True))
         self.expected_tpdo_cob_ids = tuple(layout.can_id for layout in self.tpdos)
+        self._tpdo_names = tuple(f"TPDO{k + 1}" for k in range(len(self.tpdos)))
         self.controlword = 0
         """The controlword last written (by SDO)."""
         self._stopped_by_nmt = False
@@ -437,7 +438,7 @@ class Cia402Drive(CanopenNode):
     def accept_tpdo(self, k: int, data: bytes | bytearray) -> bool:
         """True for a frame TPDO k+1 may carry; a short one, or in lock-step a second one in
         the SYNC cycle, is recorded as the node's fault (FrameError) and dropped."""
-        return self.frame_fits(self.tpdos[k], f"TPDO{k + 1}", data, self._stamps[k])
+        return self.frame_fits(self.tpdos[k], self._tpdo_names[k], data, self._stamps[k])
 
     # --- profile position and homing --------------------------------------------------------
     def start_move(self, position_rad: float, velocity_rad_s: float | None = None,

@@ -91,8 +91,10 @@ class FreeMotorPlant:
                 elif xi >= high:
                     xi, vi = high, min(vi, 0.0)
             x[i], v[i], tau[i] = xi, vi, torque_steps_nm[i][-1]
+        time_s = self.time_s
         for _ in torque_steps_nm[0]:
-            self.time_s += dt_s
+            time_s += dt_s
+        self.time_s = time_s
 
     def set_state(self, axis: int, position_rad: float, velocity_rad_s: float = 0.0) -> None:
         """Place a shaft (tests and bench set-up)."""
