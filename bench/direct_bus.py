@@ -9,6 +9,11 @@ nothing is copied and no lock is taken. It is still an ordinary `can.BusABC` (re
 the python-can interface "direct", `can.Bus(interface="direct", channel="bench0")`), so the
 drivers, the trace and python-can's tools see an ordinary bus.
 
+Both of this project's ends go one step further where they find it (protocols.frames): a
+standard data frame sent with `send_data` travels as one immutable (timestamp, COB-ID, data)
+tuple shared by every receiver and read with `recv_frame`, so no Message is built at all;
+`recv` turns such a tuple into a Message for any other reader.
+
 Frames are delivered in the order they were sent, to every other bus on the channel (not to
 the sender). `recv` with a timeout polls, so a bus may be read from another thread than the
 one that sends (deque append and popleft are atomic); a run pumps both ends in one thread.
@@ -22,6 +27,8 @@ from collections import deque
 from typing import Any
 
 import can
+
+from protocols.frames import DataFrame, message_of
 
 _POLL_S = 100e-6
 """How often a blocking `recv` looks at its queue again (s)."""
@@ -56,11 +63,11 @@ class DirectBus(can.BusABC):
         super().__init__(channel=channel, **kwargs)
         self.channel_info = f"direct channel {channel!r}"
         self._name = channel
-        self._queue: deque[can.Message] = deque()
+        self._queue: deque[can.Message | DataFrame] = deque()
         with _channels_lock:
             self._peers = _channels.setdefault(channel, [])
             self._peers.append(self)
-        self._receivers: tuple[deque[can.Message], ...] = ()
+        self._receivers: tuple[deque[can.Message | DataFrame], ...] = ()
         self._refresh_receivers()
 
     def _refresh_receivers(self) -> None:
@@ -73,13 +80,31 @@ class DirectBus(can.BusABC):
         for receiver in self._receivers:
             receiver.append(_delivered(msg, timestamp))
 
+    def send_data(self, cob_id: int, data: bytes) -> float:
+        """Hand a standard data frame to every other bus on the channel as one shared tuple
+        (protocols.frames); returns its timestamp (s, wall clock)."""
+        timestamp = time.time()
+        frame = (timestamp, cob_id, data if type(data) is bytes else bytes(data))
+        for receiver in self._receivers:
+            receiver.append(frame)
+        return timestamp
+
+    def recv_frame(self) -> can.Message | DataFrame | None:
+        """The oldest frame not yet received, without waiting: as it was sent (a DataFrame
+        tuple from `send_data`, else a Message); with filters set, `recv(0.0)`'s Message."""
+        if self._filters is not None:
+            return self.recv(0.0)
+        queue = self._queue
+        return queue.popleft() if queue else None
+
     def recv(self, timeout: float | None = None) -> can.Message | None:
         """The oldest frame not yet received that passes the filters; None after `timeout`
         (s) without one (None: wait for ever)."""
         queue, deadline = self._queue, None
         while True:
             while queue:
-                msg = queue.popleft()
+                item = queue.popleft()
+                msg = message_of(item) if isinstance(item, tuple) else item
                 if self._filters is None or self._matches_filters(msg):
                     return msg
             if timeout is not None:

@@ -386,6 +386,7 @@ class _Run:
             bus_spec = self.simulation.channel
         assert bus_spec is not None
         network = MasterNetwork(self._open_bus(bus_spec), on_frame=self.trace.on_frame,
+                                on_data_frame=self.trace.on_data_frame,
                                 idle=None if self.sim is None else self.sim.poll,
                                 name=self.record.bus,
                                 idle_settles=self.sim is not None and not realtime)

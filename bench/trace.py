@@ -15,9 +15,12 @@ from pathlib import Path
 
 import can
 
+from protocols.frames import DataFrame
+
 
 class TraceWriter:
-    """A MasterNetwork `on_frame` tap writing every frame to an ASC file.
+    """A MasterNetwork `on_frame` (and `on_data_frame`) tap writing every frame to an ASC
+    file.
 
     The tap only keeps each frame's fields (a tuple); the ASC lines are formatted and
     written at `flush()`, which the runtime calls with every flush of the signals (every
@@ -43,6 +46,15 @@ class TraceWriter:
             self._write_with_python_can(msg, is_tx)
             return
         self._append((msg.timestamp, msg.arbitration_id, msg.dlc, msg.data, is_tx))
+
+    def on_data_frame(self, frame: DataFrame, is_tx: bool) -> None:
+        """`on_frame` of a standard data frame passed as a tuple (protocols.frames)."""
+        if is_tx:
+            self.tx_frames += 1
+        else:
+            self.rx_frames += 1
+        timestamp, cob_id, data = frame
+        self._append((timestamp, cob_id, len(data), data, is_tx))
 
     def _write_with_python_can(self, msg: can.Message, is_tx: bool) -> None:
         """Every frame goes on ASC channel 1: a trace holds one bus, and python-can would

@@ -93,6 +93,7 @@ class TracedLockstep(StiffbenchLockstep):
         self._trace = TraceWriter(Path(self._folder.name) / "trace.asc")
         super().__init__(channel)
         self.network.on_frame = self._trace.on_frame
+        self.network.on_data_frame = self._trace.on_data_frame
 
     def close(self) -> None:
         """Close the bench, then the trace."""

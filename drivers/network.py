@@ -26,12 +26,15 @@ from drivers.errors import (
 )
 from protocols.cobid import EMCY_BASE, HEARTBEAT_BASE, MAX_NODE_ID, NMT, SYNC
 from protocols.emcy import Emcy, decode_emcy
+from protocols.frames import DataFrame, frame_channel, message_of
 from protocols.nmt import NmtCommand, NmtState, decode_heartbeat, encode_heartbeat, encode_nmt
 
 FrameHandler = Callable[[bytes | bytearray, float], None]
 """Called with a received frame's data and its timestamp (s, the bus's own time base)."""
 FrameTap = Callable[[can.Message, bool], None]
 """Called with every frame sent (is_tx True) and received (False), e.g. for the raw trace."""
+DataFrameTap = Callable[[DataFrame, bool], None]
+"""A FrameTap's form for the frames a bus passes as tuples (protocols.frames)."""
 EmcyHandler = Callable[[Emcy, float], None]
 """Called with a decoded emergency message and its timestamp (s)."""
 FaultSink = Callable[[CanopenError], None]
@@ -57,15 +60,26 @@ class MasterNetwork:
     A node's driver hands the network a fault sink (`report_faults`): boot-up or a heartbeat
     state other than OPERATIONAL from a started node, or a frame on its heartbeat COB-ID that
     is no heartbeat, goes there.
+
+    On a bus that passes standard data frames as tuples (protocols.frames: the direct
+    in-process bus), frames are sent and received without a can.Message. The taps see every
+    frame all the same: `on_data_frame` gets those tuples as they are, and where it is None
+    `on_frame` gets a Message of each; `on_frame` gets every other frame.
     """
 
     def __init__(self, bus: can.BusABC, *, on_frame: FrameTap | None = None,
+                 on_data_frame: DataFrameTap | None = None,
                  idle: Callable[[], int] | None = None,
                  now_s: Callable[[], float] = time.monotonic, name: str = "",
                  idle_settles: bool = False) -> None:
         self.bus = bus
         self.name = name or str(getattr(bus, "channel_info", "the bus"))
         self.on_frame = on_frame
+        self.on_data_frame = on_data_frame
+        channel = frame_channel(bus)
+        self._send_data = None if channel is None else channel.send_data
+        self._recv_frame: Callable[[], can.Message | DataFrame | None] = (
+            partial(self._receive, 0.0) if channel is None else channel.recv_frame)
         self.idle = idle
         self.idle_settles = idle_settles and idle is not None
         self.now_s = now_s
@@ -99,14 +113,25 @@ class MasterNetwork:
 
     # --- frames -----------------------------------------------------------------------------
     def send(self, cob_id: int, data: bytes) -> None:
-        """Put one 11-bit data frame on the bus (and show it to `on_frame`).
+        """Put one 11-bit data frame on the bus (and show it to the taps).
 
         `data` should be bytes: python-can's virtual bus deep-copies every frame for each
-        receiver, and immutable bytes copy about three times faster than a bytearray. Without a
-        tap one Message is reused (every python-can interface copies or serialises it at once);
-        a tap gets a new Message per frame, which it may keep.
+        receiver, and immutable bytes copy about three times faster than a bytearray. On a bus
+        that takes tuples (class docstring) no Message is made. Otherwise, without a tap one
+        Message is reused (every python-can interface copies or serialises it at once); a tap
+        gets a new Message per frame, which it may keep.
         """
         tap = self.on_frame
+        if self._send_data is not None:
+            if type(data) is not bytes:
+                data = bytes(data)
+            try:
+                timestamp = self._send_data(cob_id, data)
+            except Exception as error:  # as in _transmit
+                raise BusError(self.name, error) from error
+            if tap is not None or self.on_data_frame is not None:
+                self._show((timestamp, cob_id, data), True)
+            return
         if tap is None:
             msg = self._tx_message
             msg.arbitration_id = cob_id
@@ -119,6 +144,13 @@ class MasterNetwork:
         msg.data = data  # type: ignore[assignment]  # as above: bytes, not copied to a bytearray
         self._transmit(msg)
         tap(msg, True)
+
+    def _show(self, frame: DataFrame, is_tx: bool) -> None:
+        """A tuple frame to the taps (class docstring)."""
+        if self.on_data_frame is not None:
+            self.on_data_frame(frame, is_tx)
+        elif self.on_frame is not None:
+            self.on_frame(message_of(frame), is_tx)
 
     def _transmit(self, msg: can.Message) -> None:
         try:
@@ -174,11 +206,13 @@ class MasterNetwork:
         if predicate():
             return True
         recv, idle, tap, handlers = self._receive, self.idle, self.on_frame, self._handlers
+        recv_frame = self._recv_frame
+        shown = tap is not None or self.on_data_frame is not None
         if idle is not None:
             idle()
         deadline = time.monotonic() + timeout_s
         while True:
-            msg = recv(0.0)
+            msg = recv_frame()
             if msg is None:
                 if idle is not None and idle():
                     deadline = time.monotonic() + timeout_s
@@ -192,12 +226,19 @@ class MasterNetwork:
                 if msg is None:
                     continue
             self.frames_received += 1
-            if tap is not None:
-                tap(msg, False)
-            if not (msg.is_remote_frame or msg.is_error_frame):
-                handler = handlers.get(msg.arbitration_id)
+            if isinstance(msg, tuple):  # a DataFrame (protocols.frames): no Message built
+                if shown:
+                    self._show(msg, False)
+                handler = handlers.get(msg[1])
                 if handler is not None:
-                    handler(msg.data, msg.timestamp)
+                    handler(msg[2], msg[0])
+            else:
+                if tap is not None:
+                    tap(msg, False)
+                if not (msg.is_remote_frame or msg.is_error_frame):
+                    handler = handlers.get(msg.arbitration_id)
+                    if handler is not None:
+                        handler(msg.data, msg.timestamp)
             if predicate():
                 return True
             if not self.frames_received & 0x3F and time.monotonic() > deadline:

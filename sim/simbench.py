@@ -17,8 +17,10 @@ as a real bench's physics does without its master: cycles without TPDOs at the w
 pace, so the drives' heartbeat consumers notice the master is gone and stop the drives; the
 next SYNC returns it to lock-step. In-process runs are never free-running.
 
-Hot path: frames are sent through one reused can.Message (python-can's send copies or
-serialises it at once), bound methods are cached, and the SYNC path allocates no dicts.
+Hot path: on a bus that passes data frames as tuples (protocols.frames: the direct
+in-process bus) frames go both ways without a can.Message; on any other bus they are sent
+through one reused can.Message (python-can's send copies or serialises it at once). Bound
+methods are cached, and the SYNC path allocates no dicts.
 """
 
 from __future__ import annotations
@@ -28,11 +30,13 @@ import os
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
+from functools import partial
 
 import can
 
 from protocols import cobid, nmt
 from protocols.errors import RunAbortedError
+from protocols.frames import DataFrame, frame_channel
 from protocols.nmt import NmtCommand
 from sim.faults import LINK_FAULTS, FaultInjection, FaultKind, FaultyLink, garbage_frames
 from sim.plant import FaultablePlant, Plant, PlantLimitError, SubstepPlant
@@ -100,6 +104,10 @@ class SimBench:
             self.inject(fault)
         self._routes: dict[int, tuple[Route, ...]] = {}
         self._message = can.Message(is_extended_id=False)
+        channel = frame_channel(bus)
+        self._send_data = None if channel is None else channel.send_data
+        self._recv_frame: Callable[[], can.Message | DataFrame | None] = (
+            partial(bus.recv, 0.0) if channel is None else channel.recv_frame)
         self._powered = False
         self._wall_start_ns = 0
         self._last_sync_wall_s: float | None = None
@@ -126,13 +134,19 @@ class SimBench:
             node.boot()
 
     def _send(self, cob_id: int, data: bytes) -> None:
-        message = self._message
-        message.arbitration_id = cob_id
-        # python-can annotates Message.data as bytearray, yet its interfaces take any bytes
-        # (Message() converts them); bytes keep the virtual bus's deepcopy ~3x cheaper.
-        message.data = data  # type: ignore[assignment]
-        message.dlc = len(data)
+        """One standard data frame: a tuple where the bus takes one (protocols.frames), else
+        the bench's one reused Message (every python-can interface copies what it sends)."""
         try:
+            if self._send_data is not None:
+                self._send_data(cob_id, data)
+                return
+            message = self._message
+            message.arbitration_id = cob_id
+            # python-can annotates Message.data as bytearray, yet its interfaces take any
+            # bytes (Message() converts them); bytes keep the virtual bus's deepcopy ~3x
+            # cheaper.
+            message.data = data  # type: ignore[assignment]
+            message.dlc = len(data)
             self.bus.send(message)
         except Exception as error:  # each interface raises its own kinds
             raise ServedBusError(self.bus, error) from error
@@ -154,22 +168,25 @@ class SimBench:
 
     def handle(self, msg: can.Message) -> None:
         """Dispatch one received frame (then deliver a pending injected signal)."""
-        self._dispatch(msg)
+        if not (msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame):
+            self._dispatch(msg.arbitration_id, bytes(msg.data))
         if self._signals:
-            os.kill(os.getpid(), self._signals.pop(0))
+            self._deliver_signal()
 
-    def _dispatch(self, msg: can.Message) -> None:
-        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
-            return
-        cob_id = msg.arbitration_id
+    def _deliver_signal(self) -> None:
+        """The next injected signal of a SIGNAL fault (one per frame handled)."""
+        os.kill(os.getpid(), self._signals.pop(0))
+
+    def _dispatch(self, cob_id: int, data: bytes) -> None:
+        """One standard data frame to SYNC, NMT or the nodes that listen to `cob_id`."""
         if cob_id == cobid.SYNC:
             self._sync()
         elif cob_id == cobid.NMT:
-            self._nmt(bytes(msg.data))
+            self._nmt(data)
         else:
             entries = self._routes.get(cob_id)
             if entries is not None:
-                data, now = bytes(msg.data), self.time_ns
+                now = self.time_ns
                 for handler, events in entries:
                     handler(data)
                     events(now)
@@ -323,9 +340,14 @@ class SimBench:
     def poll(self) -> int:
         """Handle every frame already received, without blocking; returns how many."""
         self.power_on()
-        recv, handle, count = self.bus.recv, self.handle, 0
-        while (msg := recv(0.0)) is not None:
-            handle(msg)
+        recv, dispatch, handle, count = self._recv_frame, self._dispatch, self.handle, 0
+        while (item := recv()) is not None:
+            if isinstance(item, tuple):  # a DataFrame (protocols.frames): no Message built
+                dispatch(item[1], item[2])
+                if self._signals:
+                    self._deliver_signal()
+            else:
+                handle(item)
             count += 1
         self._realtime_tick()
         return count

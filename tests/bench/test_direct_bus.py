@@ -1,5 +1,6 @@
 """The direct in-process bus: an ordinary python-can bus that hands frames over in order,
-without copies, to every other bus on its channel."""
+without copies, to every other bus on its channel; standard data frames as one shared tuple
+where both ends take them (protocols.frames)."""
 
 from __future__ import annotations
 
@@ -85,3 +86,37 @@ def test_a_bus_that_shut_down_gets_nothing_more(trio):
     c.shutdown()
     a.send(frame(0x181))
     assert b.recv(0.0) is not None and c._queue == type(c._queue)()
+
+
+def test_a_data_frame_is_one_tuple_shared_by_every_receiver(trio):
+    a, b, c = trio
+    stamp = a.send_data(0x181, b"\x01\x02")
+    got_b, got_c = b.recv_frame(), c.recv_frame()
+    assert got_b is got_c and got_b == (stamp, 0x181, b"\x01\x02")
+    assert a.recv_frame() is None and b.recv_frame() is None
+    assert abs(stamp - time.time()) < 5.0  # the wall clock, as python-can stamps frames
+
+
+def test_recv_makes_a_message_of_a_tuple_and_both_kinds_keep_their_order(trio):
+    a, b, _ = trio
+    a.send_data(0x181, bytearray(b"\x07"))  # mutable data is copied into the tuple once
+    a.send(frame(0x080, b""))
+    a.send_data(0x201, b"\x08\x09")
+    first = b.recv(0.0)
+    assert isinstance(first, can.Message) and type(first.data) is bytes
+    assert (first.arbitration_id, first.data, first.dlc, first.is_extended_id, first.is_rx,
+            first.is_remote_frame, first.is_error_frame, first.is_fd) == \
+        (0x181, b"\x07", 1, False, True, False, False, False)
+    second = b.recv_frame()
+    assert isinstance(second, can.Message) and second.arbitration_id == 0x080
+    assert b.recv_frame()[1:] == (0x201, b"\x08\x09")
+
+
+def test_filters_hold_for_tuple_frames(trio):
+    a, b, _ = trio
+    b.set_filters([{"can_id": 0x181, "can_mask": 0x7FF}])
+    a.send_data(0x080, b"")
+    a.send_data(0x181, b"\x01")
+    got = b.recv_frame()
+    assert isinstance(got, can.Message) and got.arbitration_id == 0x181
+    assert b.recv_frame() is None

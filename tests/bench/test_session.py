@@ -15,6 +15,7 @@ from bench.cli import main
 from drivers.network import MasterNetwork
 from procedures.drive_check import DriveCheck
 from protocols.cia402 import State
+from protocols.frames import DataFrame
 from protocols.od import EPOS4_EDS_PATH
 
 
@@ -84,13 +85,19 @@ def test_trace_holds_every_frame_of_the_run(capsys: pytest.CaptureFixture[str],
     seen = {"tx": 0, "rx": 0}
 
     class CountingNetwork(MasterNetwork):
+        """Counts what reaches the taps: Messages, and the tuples of the direct bus."""
+
         def __init__(self, bus: can.BusABC, **kwargs) -> None:
-            tap = kwargs.pop("on_frame")
+            tap, data_tap = kwargs.pop("on_frame"), kwargs.pop("on_data_frame")
 
             def counting(msg: can.Message, is_tx: bool) -> None:
                 seen["tx" if is_tx else "rx"] += 1
                 tap(msg, is_tx)
-            super().__init__(bus, on_frame=counting, **kwargs)
+
+            def counting_data(frame: DataFrame, is_tx: bool) -> None:
+                seen["tx" if is_tx else "rx"] += 1
+                data_tap(frame, is_tx)
+            super().__init__(bus, on_frame=counting, on_data_frame=counting_data, **kwargs)
 
     monkeypatch.setattr(bench.session, "MasterNetwork", CountingNetwork)
     results = run(capsys, tmp_path)[2]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 
 import can
 import pytest
@@ -10,11 +11,66 @@ import pytest
 from drivers.errors import BusTimeout, HeartbeatLostError
 from drivers.network import MasterNetwork
 from protocols.emcy import decode_emcy, encode_emcy
+from protocols.frames import DataFrame
 from protocols.nmt import NmtCommand, NmtState, decode_nmt, encode_heartbeat
+
+
+@pytest.fixture(params=["virtual", "direct"])
+def bus_pair(request: pytest.FixtureRequest, channel: str) -> Iterator[tuple[can.BusABC,
+                                                                            can.BusABC]]:
+    """(master bus, device bus): python-can's virtual bus, and the direct bus, on which the
+    network sends and receives standard data frames as tuples (protocols.frames)."""
+    master = can.Bus(interface=request.param, channel=channel)
+    device = can.Bus(interface=request.param, channel=channel)
+    yield master, device
+    master.shutdown()
+    device.shutdown()
 
 
 def frame(cob_id: int, data: bytes = b"", **kwargs: object) -> can.Message:
     return can.Message(arbitration_id=cob_id, data=data, is_extended_id=False, **kwargs)
+
+
+def test_on_a_direct_bus_frames_go_as_tuples_and_each_tap_sees_its_form(channel: str):
+    master_bus = can.Bus(interface="direct", channel=channel)
+    device = can.Bus(interface="direct", channel=channel)
+    tuples: list[tuple[DataFrame, bool]] = []
+    messages: list[tuple[int, bytes, int, bool]] = []
+    net = MasterNetwork(master_bus, on_frame=lambda m, tx: messages.append(
+        (m.arbitration_id, bytes(m.data), m.dlc, tx)),
+        on_data_frame=lambda f, tx: tuples.append((f, tx)))
+    got: list[tuple[bytes | bytearray, float]] = []
+    net.subscribe(0x181, lambda data, ts: got.append((data, ts)))
+    stamp = device.send_data(0x181, b"\x01\x02")
+    device.send(frame(0x282, b"\x03"))  # a Message stays one, for on_frame
+    assert net.poll(0.5) == 2
+    assert got == [(b"\x01\x02", stamp)]
+    assert tuples == [((stamp, 0x181, b"\x01\x02"), False)]
+    assert messages == [(0x282, b"\x03", 1, False)]
+    net.send(0x201, bytearray(b"\x05"))  # made bytes once, as every tuple frame holds
+    sent = device.recv_frame()
+    assert isinstance(sent, tuple) and sent[1:] == (0x201, b"\x05") and type(sent[2]) is bytes
+    assert tuples[-1] == (sent, True)
+    master_bus.shutdown()
+    device.shutdown()
+
+
+def test_with_only_on_frame_a_tuple_frame_reaches_it_as_a_message(channel: str):
+    master_bus = can.Bus(interface="direct", channel=channel)
+    device = can.Bus(interface="direct", channel=channel)
+    seen: list[tuple[can.Message, bool]] = []
+    net = MasterNetwork(master_bus, on_frame=lambda m, tx: seen.append((m, tx)))
+    stamp = device.send_data(0x181, b"\x01")
+    assert net.poll(0.5) == 1
+    net.send(0x201, b"\x02\x03")
+    (received, rx_flag), (sent, tx_flag) = seen
+    assert (received.timestamp, received.arbitration_id, bytes(received.data), received.dlc,
+            rx_flag) == (stamp, 0x181, b"\x01", 1, False)
+    assert (sent.arbitration_id, bytes(sent.data), sent.dlc, tx_flag) == \
+        (0x201, b"\x02\x03", 2, True)
+    assert not (received.is_extended_id or sent.is_remote_frame or sent.is_error_frame)
+    master_bus.shutdown()
+    device.shutdown()
 
 
 def test_frames_reach_their_handler_and_the_tap(bus_pair):

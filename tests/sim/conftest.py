@@ -23,6 +23,7 @@ from canopen.sdo.exceptions import SdoAbortedError as CanopenSdoAbortedError
 from protocols import sdo
 from protocols.cia402 import Mode, State, state_from_statusword
 from protocols.emcy import decode_emcy
+from protocols.frames import frame_channel
 from protocols.nmt import NmtCommand, encode_nmt
 from protocols.sdo import SdoKind
 from sim.faults import FaultInjection
@@ -49,8 +50,13 @@ class RawMaster:
         self.frames: list[can.Message] = []  # everything the devices sent, in order
 
     def exchange(self, cob_id: int, data: bytes = b"") -> list[can.Message]:
-        """Send one frame, let the bench handle it, return the frames it answered with."""
-        self.bus.send(can.Message(arbitration_id=cob_id, data=data, is_extended_id=False))
+        """Send one frame, let the bench handle it, return the frames it answered with (on a
+        bus that takes tuple frames, protocols.frames, sent as one)."""
+        channel = frame_channel(self.bus)
+        if channel is not None:
+            channel.send_data(cob_id, data)
+        else:
+            self.bus.send(can.Message(arbitration_id=cob_id, data=data, is_extended_id=False))
         self.sim.poll()
         return self.drain()
 
@@ -143,9 +149,10 @@ def make_bench(channel: str) -> Iterator[Callable[..., RawMaster]]:
     buses: list[can.BusABC] = []
 
     def make(devices: Sequence[VirtualDevice], plant: Plant, *, substeps: int = 10,
-             faults: Sequence[FaultInjection] = (), realtime: bool = False) -> RawMaster:
-        master = can.Bus(interface="virtual", channel=channel)
-        sim_bus = can.Bus(interface="virtual", channel=channel)
+             faults: Sequence[FaultInjection] = (), realtime: bool = False,
+             interface: str = "virtual") -> RawMaster:
+        master = can.Bus(interface=interface, channel=channel)
+        sim_bus = can.Bus(interface=interface, channel=channel)
         buses.extend((master, sim_bus))
         sim = SimBench(sim_bus, devices, plant, substeps=substeps, faults=faults,
                        realtime=realtime)

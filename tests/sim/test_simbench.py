@@ -56,6 +56,15 @@ def test_lock_step_is_deterministic(make_bench, channel):
     assert len(heartbeats) == 30  # 10 ms on the simulated time base, 300 ms simulated
 
 
+def test_on_the_direct_bus_the_bench_sends_the_same_frames_as_on_python_cans(make_bench):
+    """Tuple frames both ways (protocols.frames) change nothing the devices do or send."""
+    runs = {}
+    for interface in ("virtual", "direct"):
+        raw, _ = _drives_bench(make_bench, count=2, interface=interface)
+        runs[interface] = _run_csp_script(raw, 2, 120)
+    assert len(runs["direct"]) > 2 * 120 and runs["direct"] == runs["virtual"]
+
+
 def test_cycle_period_comes_from_0x1006(make_bench):
     raw, _ = _drives_bench(make_bench)
     raw.write(1, 0x1006, 0, 2500, 4)
