@@ -81,6 +81,11 @@ class SignalRecorder:
         self._columns: dict[str, list[object]] = {}
         self._numeric: list[str] = []
         self._states: list[str] = []
+        self._known: frozenset[str] = frozenset()
+        self._append_cycle: Callable[[object], None]  # bound by _bind_columns at the first row
+        self._append_time: Callable[[object], None]
+        self._numeric_appends: list[tuple[Callable[[object], None], str]] = []
+        self._state_appends: list[tuple[Callable[[object], None], str]] = []
         self._file: pa.OSFile | None = None
         self._writer: pa.ipc.RecordBatchStreamWriter | None = None
         self._last_flush = time.monotonic()
@@ -95,22 +100,31 @@ class SignalRecorder:
             signals_only = list(self._schema)[2:]
             self._numeric = [f.name for f in signals_only if f.type == pa.float64()]
             self._states = [f.name for f in signals_only if f.type != pa.float64()]
-        columns = self._columns
-        unknown = [name for name in signals if name not in columns or name in ("cycle",
-                                                                                 "time_s")]
-        if unknown:
-            raise ValueError(f"signals {sorted(unknown)} were not in the first recorded row")
-        columns["cycle"].append(cycle)
-        columns["time_s"].append(time_s)
-        for name in self._numeric:
-            columns[name].append(signals.get(name, math.nan))
-        for name in self._states:
-            value = signals.get(name)
-            columns[name].append(None if _missing(value) else value)
+            self._known = frozenset(f.name for f in signals_only)
+            self._bind_columns()
+        if not signals.keys() <= self._known:
+            unknown = sorted(set(signals) - self._known)
+            raise ValueError(f"signals {unknown} were not in the first recorded row")
+        self._append_cycle(cycle)
+        self._append_time(time_s)
+        get = signals.get
+        for append, name in self._numeric_appends:
+            append(get(name, math.nan))
+        for append, name in self._state_appends:
+            value = get(name)
+            append(None if _missing(value) else value)
         self.rows += 1
-        if (len(columns["cycle"]) >= self._flush_rows
+        if (len(self._columns["cycle"]) >= self._flush_rows
                 or time.monotonic() - self._last_flush >= self._flush_s):
             self.flush()
+
+    def _bind_columns(self) -> None:
+        """Each column's bound append, made once per batch instead of looked up per row."""
+        columns = self._columns
+        self._append_cycle = columns["cycle"].append
+        self._append_time = columns["time_s"].append
+        self._numeric_appends = [(columns[name].append, name) for name in self._numeric]
+        self._state_appends = [(columns[name].append, name) for name in self._states]
 
     def event(self, time_s: float, cycle: int, text: str, level: str = "INFO") -> None:
         """A text event on the bench timeline (step, prompt, measurement, outcome)."""
@@ -131,6 +145,7 @@ class SignalRecorder:
         self._file.flush()  # type: ignore[union-attr]
         self.rerun.send(batch)
         self._columns = {name: [] for name in self._columns}
+        self._bind_columns()
         if self._on_flush is not None:
             self._on_flush()
 

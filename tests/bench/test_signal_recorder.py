@@ -22,6 +22,8 @@ def test_signals_flush_in_row_groups(tmp_path: Path) -> None:
         recorder.record(cycle, cycle * 1e-3, values)
     with pytest.raises(ValueError, match="c_m"):
         recorder.record(11, 0.011, {"c_m": 1.0})
+    with pytest.raises(ValueError, match="'time_s'"):  # a column of its own, not a signal
+        recorder.record(11, 0.011, {"a_rad": 1.0, "time_s": 0.5})
     recorder.close()
     parquet = pq.ParquetFile(tmp_path / "s.parquet")
     assert parquet.metadata.num_row_groups == 3
