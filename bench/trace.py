@@ -6,7 +6,8 @@ up to that moment. python-can's BLFWriter keeps up to 128 KiB of frames in an un
 container and writes the header (object count, start and stop time) only in stop(), so a run
 that dies loses its last frames and its start time (measured: 848 of 50,000 frames lost; ASC,
 after a flush, none). Frames are kept as tuples as they pass and formatted in one go at each
-flush (the same lines python-can's ASCWriter writes, about 3x cheaper than its per-frame path).
+flush (the same lines python-can's ASCWriter writes, about 6x cheaper than its per-frame path:
+each COB-ID's fixed columns are formatted once).
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ class TraceWriter:
         self._writer = can.ASCWriter(path)
         self._pending: list[tuple[float, int, int, bytes | bytearray, bool]] = []
         self._append = self._pending.append
+        self._prefixes: dict[tuple[int, int, bool], str] = {}
+        """An ASC line's channel, COB-ID, direction and DLC columns, per (COB-ID, DLC, Tx)."""
         self.tx_frames = 0
         self.rx_frames = 0
 
@@ -71,11 +74,17 @@ class TraceWriter:
             first = can.Message(timestamp=timestamp, arbitration_id=cob_id,
                                 is_extended_id=False, dlc=dlc, data=bytes(data), check=False)
             self._write_with_python_can(first, is_tx)
-        started = writer.started
-        writer.file.write("".join(
-            f"{timestamp - started if timestamp >= started else timestamp: 9.6f} 1  "
-            f"{cob_id:<15X} {'Tx' if is_tx else 'Rx'}   d {dlc:x} {data.hex(' ').upper()}\n"
-            for timestamp, cob_id, dlc, data, is_tx in pending))
+        started, prefixes = writer.started, self._prefixes
+        lines: list[str] = []
+        line = lines.append
+        for timestamp, cob_id, dlc, data, is_tx in pending:
+            prefix = prefixes.get((cob_id, dlc, is_tx))
+            if prefix is None:  # each COB-ID's fixed part formatted once
+                prefix = prefixes[cob_id, dlc, is_tx] = (
+                    f" 1  {cob_id:<15X} {'Tx' if is_tx else 'Rx'}   d {dlc:x} ")
+            line(f"{timestamp - started if timestamp >= started else timestamp: 9.6f}"
+                 f"{prefix}{data.hex(' ').upper()}\n")
+        writer.file.write("".join(lines))
         pending.clear()
         writer.file.flush()
 

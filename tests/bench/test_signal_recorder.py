@@ -100,3 +100,23 @@ def test_a_viewer_that_does_not_answer_costs_only_a_warning(
     recorder.close()
     assert "no rerun viewer answers at rerun+http://127.0.0.1:" in caplog.text
     assert pq.read_table(tmp_path / "s.parquet").num_rows == 1
+
+
+def test_trace_lines_are_the_lines_python_cans_writer_writes(tmp_path: Path) -> None:
+    frames = [can.Message(timestamp=50.0 + i * 1.5e-4,
+                          arbitration_id=(0x080, 0x181, 0x7FF)[i % 3],
+                          data=bytes((i * 37 + k) % 256 for k in range(i % 9)),
+                          is_extended_id=False, is_rx=i % 4 != 0) for i in range(40)]
+    trace = TraceWriter(tmp_path / "ours.asc")
+    theirs = can.ASCWriter(tmp_path / "theirs.asc")
+    for frame in frames:
+        trace.on_frame(frame, not frame.is_rx)
+        theirs.on_message_received(frame)
+    trace.close()
+    theirs.stop()
+
+    def body(path: Path) -> list[str]:
+        """The data frame lines: time, channel, COB-ID, direction, "d", DLC, data."""
+        return [line for line in path.read_text().splitlines() if line.split()[4:5] == ["d"]]
+    assert len(body(tmp_path / "ours.asc")) == 40
+    assert body(tmp_path / "ours.asc") == body(tmp_path / "theirs.asc")
