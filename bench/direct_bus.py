@@ -28,7 +28,7 @@ from typing import Any
 
 import can
 
-from protocols.frames import DataFrame, message_of
+from protocols.frames import DataFrame, built_message, message_of
 
 _POLL_S = 100e-6
 """How often a blocking `recv` looks at its queue again (s)."""
@@ -39,21 +39,14 @@ _channels_lock = threading.Lock()
 
 def _delivered(msg: can.Message, timestamp: float) -> can.Message:
     """A receiver's own Message of `msg`, sharing its data when that is immutable bytes."""
-    frame = can.Message.__new__(can.Message)
-    frame.timestamp = timestamp
-    frame.arbitration_id = msg.arbitration_id
-    frame.is_extended_id = msg.is_extended_id
-    frame.is_remote_frame = msg.is_remote_frame
-    frame.is_error_frame = msg.is_error_frame
-    frame.channel = msg.channel
-    frame.dlc = msg.dlc
     data = msg.data
-    frame.data = data if type(data) is bytes else bytes(data)  # type: ignore[assignment]
-    frame.is_fd = msg.is_fd
-    frame.is_rx = True
-    frame.bitrate_switch = msg.bitrate_switch
-    frame.error_state_indicator = msg.error_state_indicator
-    return frame
+    return built_message(timestamp, msg.arbitration_id,
+                         data if type(data) is bytes else bytes(data), dlc=msg.dlc,
+                         is_extended_id=msg.is_extended_id,
+                         is_remote_frame=msg.is_remote_frame,
+                         is_error_frame=msg.is_error_frame, channel=msg.channel,
+                         is_fd=msg.is_fd, bitrate_switch=msg.bitrate_switch,
+                         error_state_indicator=msg.error_state_indicator)
 
 
 class DirectBus(can.BusABC):

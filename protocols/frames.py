@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import can
+from can.typechecking import Channel
 
 DataFrame = tuple[float, int, bytes]
 """(timestamp s, 11-bit COB-ID, data): a standard data frame, never remote, error or FD."""
@@ -39,20 +40,31 @@ def frame_channel(bus: can.BusABC) -> FrameChannel | None:
     return bus if isinstance(bus, FrameChannel) else None
 
 
+def built_message(timestamp: float, arbitration_id: int, data: bytes | bytearray, *, dlc: int,
+                  is_rx: bool = True, is_extended_id: bool = False,
+                  is_remote_frame: bool = False, is_error_frame: bool = False,
+                  channel: Channel | None = None, is_fd: bool = False,
+                  bitrate_switch: bool = False,
+                  error_state_indicator: bool = False) -> can.Message:
+    """A can.Message with every field as given and `data` kept as it is (shared, not copied):
+    without the checks and the bytearray copy of can.Message's constructor."""
+    message = can.Message.__new__(can.Message)
+    message.timestamp = timestamp
+    message.arbitration_id = arbitration_id
+    message.is_extended_id = is_extended_id
+    message.is_remote_frame = is_remote_frame
+    message.is_error_frame = is_error_frame
+    message.channel = channel
+    message.dlc = dlc
+    message.data = data  # type: ignore[assignment]  # bytes or bytearray, shared on purpose
+    message.is_fd = is_fd
+    message.is_rx = is_rx
+    message.bitrate_switch = bitrate_switch
+    message.error_state_indicator = error_state_indicator
+    return message
+
+
 def message_of(frame: DataFrame, *, is_rx: bool = True) -> can.Message:
     """The python-can Message of `frame` (for code that takes Messages), sharing its data."""
     timestamp, cob_id, data = frame
-    message = can.Message.__new__(can.Message)
-    message.timestamp = timestamp
-    message.arbitration_id = cob_id
-    message.is_extended_id = False
-    message.is_remote_frame = False
-    message.is_error_frame = False
-    message.channel = None
-    message.dlc = len(data)
-    message.data = data  # type: ignore[assignment]  # immutable bytes, shared on purpose
-    message.is_fd = False
-    message.is_rx = is_rx
-    message.bitrate_switch = False
-    message.error_state_indicator = False
-    return message
+    return built_message(timestamp, cob_id, data, dlc=len(data), is_rx=is_rx)
